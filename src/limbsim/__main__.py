@@ -1,0 +1,5 @@
+"""``python -m limbsim`` is the ``limbsim`` command."""
+
+from limbsim.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,176 @@
+"""Closed-form dynamics of a planar chain of rigid links, compiled with numba.
+
+This is the one implementation of the multibody physics: the model printers, the integrators,
+the batch kernels and the GUI all call these functions. They take plain arrays (see
+:class:`limbsim.model.Chain` for their meaning) so that numba compiles them once and caches
+them on disk (``cache=True``).
+
+Equations (absolute segment angles theta_i from the downward vertical, counter-clockwise
+positive, i.e. towards anterior for a limb hanging in the sagittal plane):
+
+    M_ij(theta) = A_ij cos(theta_i - theta_j) + B_ij sin(theta_i - theta_j)
+    V_i(theta, thetadot) = sum_j (A_ij sin(theta_i - theta_j) - B_ij cos(theta_i - theta_j)) thetadot_j^2
+    G_i(theta) = Gs_i sin(theta_i) + Gk_i cos(theta_i)
+    M thetaddot + V + G = Q
+
+A is symmetric (the course's K_ij) and B antisymmetric (non-zero only when a COM lies off a
+segment axis, as the foot's does); with B = 0 these are exactly the course's arm equations
+M_ij = K_ij c_ij, V_i = sum_j K_ij s_ij thetadot_j^2, G_i = G_i sin(theta_i).
+
+The trigonometry is n sines and n cosines per evaluation: the angle differences come from
+sin(a - b) = sin a cos b - cos a sin b and cos(a - b) = cos a cos b + sin a sin b.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def sincos(theta, s, c):  # type: ignore[no-untyped-def]
+    """Fill ``s`` and ``c`` with sin and cos of ``theta``."""
+    for i in range(theta.shape[0]):
+        s[i] = np.sin(theta[i])
+        c[i] = np.cos(theta[i])
+
+
+@njit(cache=True)
+def mass_matrix_sc(A, B, s, c, M):  # type: ignore[no-untyped-def]
+    """Fill ``M`` with the mass matrix, given sin and cos of the segment angles."""
+    n = s.shape[0]
+    for i in range(n):
+        M[i, i] = A[i, i]
+        for j in range(i + 1, n):
+            sij = s[i] * c[j] - c[i] * s[j]
+            cij = c[i] * c[j] + s[i] * s[j]
+            m = A[i, j] * cij + B[i, j] * sij
+            M[i, j] = m
+            M[j, i] = m
+
+
+@njit(cache=True)
+def bias_sc(A, B, Gs, Gk, s, c, thd, out):  # type: ignore[no-untyped-def]
+    """Fill ``out`` with V + G (velocity-product and gravity terms)."""
+    n = s.shape[0]
+    for i in range(n):
+        out[i] = Gs[i] * s[i] + Gk[i] * c[i]
+    for i in range(n):
+        for j in range(i + 1, n):
+            sij = s[i] * c[j] - c[i] * s[j]
+            cij = c[i] * c[j] + s[i] * s[j]
+            # term of V_i in thetadot_j^2 and of V_j in thetadot_i^2 (s_ji = -s_ij, B_ji = -B_ij)
+            w = A[i, j] * sij - B[i, j] * cij
+            out[i] += w * thd[j] * thd[j]
+            out[j] -= w * thd[i] * thd[i]
+
+
+@njit(cache=True)
+def solve_spd(M, r, x):  # type: ignore[no-untyped-def]
+    """Solve M x = r for symmetric positive definite M by Cholesky (M is overwritten).
+
+    Returns False if M is not positive definite (a singular configuration)."""
+    n = r.shape[0]
+    for j in range(n):
+        d = M[j, j]
+        for k in range(j):
+            d -= M[j, k] * M[j, k]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        M[j, j] = d
+        for i in range(j + 1, n):
+            v = M[i, j]
+            for k in range(j):
+                v -= M[i, k] * M[j, k]
+            M[i, j] = v / d
+    for i in range(n):
+        v = r[i]
+        for k in range(i):
+            v -= M[i, k] * x[k]
+        x[i] = v / M[i, i]
+    for i in range(n - 1, -1, -1):
+        v = x[i]
+        for k in range(i + 1, n):
+            v -= M[k, i] * x[k]
+        x[i] = v / M[i, i]
+    return True
+
+
+@njit(cache=True)
+def kinetic_energy(A, B, theta, thd):  # type: ignore[no-untyped-def]
+    """T = 1/2 thetadot^T M(theta) thetadot, J."""
+    n = theta.shape[0]
+    t = 0.0
+    for i in range(n):
+        t += 0.5 * A[i, i] * thd[i] * thd[i]
+        for j in range(i + 1, n):
+            d = theta[i] - theta[j]
+            t += (A[i, j] * np.cos(d) + B[i, j] * np.sin(d)) * thd[i] * thd[j]
+    return t
+
+
+@njit(cache=True)
+def potential_energy(Gs, Gk, theta):  # type: ignore[no-untyped-def]
+    """Gravitational potential energy V = -sum_i (Gs_i cos theta_i - Gk_i sin theta_i), J.
+
+    Zero reference: every joint at the level of the base joint."""
+    v = 0.0
+    for i in range(theta.shape[0]):
+        v -= Gs[i] * np.cos(theta[i]) - Gk[i] * np.sin(theta[i])
+    return v
+
+
+@njit(cache=True)
+def joint_to_segment(sigma, base, q, theta):  # type: ignore[no-untyped-def]
+    """Segment angles from clinical joint angles: theta_i = theta_{i-1} + sigma_i q_i, theta_0 = base."""
+    prev = base
+    for i in range(q.shape[0]):
+        prev = prev + sigma[i] * q[i]
+        theta[i] = prev
+
+
+@njit(cache=True)
+def segment_to_joint(sigma, base, theta, q):  # type: ignore[no-untyped-def]
+    """Clinical joint angles from segment angles: q_i = sigma_i (theta_i - theta_{i-1})."""
+    prev = base
+    for i in range(theta.shape[0]):
+        q[i] = sigma[i] * (theta[i] - prev)
+        prev = theta[i]
+
+
+@njit(cache=True)
+def joint_torque_to_generalized(sigma, tau, Q):  # type: ignore[no-untyped-def]
+    """Q = J^T tau with J = dq/dtheta: a joint moment acts equal and opposite on its two segments.
+
+    Q_i = sigma_i tau_i - sigma_{i+1} tau_{i+1}."""
+    n = tau.shape[0]
+    for i in range(n):
+        Q[i] = sigma[i] * tau[i]
+        if i + 1 < n:
+            Q[i] -= sigma[i + 1] * tau[i + 1]
+
+
+@njit(cache=True)
+def spherical_knee_accel(D, J, mgd, theta, thd, phid, tau):  # type: ignore[no-untyped-def]
+    """The course's two-angle knee (knee-joint-matrix-form): a spherical pendulum.
+
+    q = (theta, phi), theta the polar angle from the downward vertical, phi the azimuth:
+
+        D thetaddot - J sin(theta) cos(theta) phidot^2 + mgd sin(theta) = tau
+        J sin^2(theta) phiddot + 2 J sin(theta) cos(theta) thetadot phidot = 0
+
+    with D = I + m L^2/4 and J = m L^2/4 in the course. The second equation is singular at
+    sin(theta) = 0. There phiddot = -2 thetadot phidot cot(theta) has the finite limit 0 only when
+    phidot = 0 (a planar swing); otherwise the azimuthal momentum J sin^2(theta) phidot cannot
+    pass the axis and the state is unphysical. Returns (thetaddot, phiddot, ok) with ok False in
+    that case instead of dividing by zero.
+    """
+    s = np.sin(theta)
+    c = np.cos(theta)
+    thdd = (tau + J * s * c * phid * phid - mgd * s) / D
+    if abs(s) < 1e-12:
+        if phid == 0.0:
+            return thdd, 0.0, True
+        return thdd, np.nan, False
+    return thdd, -2.0 * thd * phid * c / s, True

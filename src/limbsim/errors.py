@@ -1,0 +1,49 @@
+"""User-facing errors.
+
+Every mistake a user can make (a mass in grams, an unknown table, a negative time step) raises
+:class:`InputError`, which names the field, the value given and what is allowed. The CLI prints
+it in one line, without a traceback. A simulation that diverges raises :class:`SimulationError`,
+which carries the partial result so that nothing computed is lost.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class LimbsimError(Exception):
+    """Base class of every error limbsim raises on purpose."""
+
+
+class InputError(LimbsimError, ValueError):
+    """A value given by the user is not allowed.
+
+    Parameters
+    ----------
+    field
+        Dotted name of the offending input, e.g. ``"subject.height_m"``.
+    value
+        The value that was given.
+    allowed
+        What would be accepted, in words, e.g. ``"0.5 to 2.5 m"``.
+    hint
+        Optional suggestion, e.g. that 172 looks like centimetres.
+    """
+
+    def __init__(self, field: str, value: Any, allowed: str, hint: str | None = None) -> None:
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        self.hint = hint
+        message = f"{field} = {value!r} is not allowed; allowed: {allowed}"
+        if hint:
+            message += f" ({hint})"
+        super().__init__(message)
+
+
+class SimulationError(LimbsimError, RuntimeError):
+    """A run stopped before its end (divergence, singularity); ``result`` holds what was computed."""
+
+    def __init__(self, message: str, result: Any = None) -> None:
+        self.result = result
+        super().__init__(message)
