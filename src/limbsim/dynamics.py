@@ -26,13 +26,39 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from limbsim import trig
+
+
+@njit(cache=True, inline="always")
+def angle_difference(si, ci, sj, cj):  # type: ignore[no-untyped-def]
+    """(sin(a - b), cos(a - b)) from sin and cos of a and b, without calling sin or cos."""
+    return si * cj - ci * sj, ci * cj + si * sj
+
+
+@njit(cache=True, inline="always")
+def mass_entry(a, b, sij, cij):  # type: ignore[no-untyped-def]
+    """M_ij = A_ij cos(theta_i - theta_j) + B_ij sin(theta_i - theta_j)."""
+    return a * cij + b * sij
+
+
+@njit(cache=True, inline="always")
+def velocity_weight(a, b, sij, cij):  # type: ignore[no-untyped-def]
+    """Weight w_ij of thetadot_j^2 in V_i (and -w_ij of thetadot_i^2 in V_j):
+    w_ij = A_ij sin(theta_i - theta_j) - B_ij cos(theta_i - theta_j)."""
+    return a * sij - b * cij
+
+
+@njit(cache=True, inline="always")
+def gravity_entry(gs, gk, si, ci):  # type: ignore[no-untyped-def]
+    """G_i = Gs_i sin(theta_i) + Gk_i cos(theta_i)."""
+    return gs * si + gk * ci
+
 
 @njit(cache=True)
 def sincos(theta, s, c):  # type: ignore[no-untyped-def]
     """Fill ``s`` and ``c`` with sin and cos of ``theta``."""
     for i in range(theta.shape[0]):
-        s[i] = np.sin(theta[i])
-        c[i] = np.cos(theta[i])
+        s[i], c[i] = trig.sincos(theta[i])
 
 
 @njit(cache=True)
@@ -42,11 +68,8 @@ def mass_matrix_sc(A, B, s, c, M):  # type: ignore[no-untyped-def]
     for i in range(n):
         M[i, i] = A[i, i]
         for j in range(i + 1, n):
-            sij = s[i] * c[j] - c[i] * s[j]
-            cij = c[i] * c[j] + s[i] * s[j]
-            m = A[i, j] * cij + B[i, j] * sij
-            M[i, j] = m
-            M[j, i] = m
+            sij, cij = angle_difference(s[i], c[i], s[j], c[j])
+            M[i, j] = M[j, i] = mass_entry(A[i, j], B[i, j], sij, cij)
 
 
 @njit(cache=True)
@@ -54,18 +77,16 @@ def bias_sc(A, B, Gs, Gk, s, c, thd, out):  # type: ignore[no-untyped-def]
     """Fill ``out`` with V + G (velocity-product and gravity terms)."""
     n = s.shape[0]
     for i in range(n):
-        out[i] = Gs[i] * s[i] + Gk[i] * c[i]
+        out[i] = gravity_entry(Gs[i], Gk[i], s[i], c[i])
     for i in range(n):
         for j in range(i + 1, n):
-            sij = s[i] * c[j] - c[i] * s[j]
-            cij = c[i] * c[j] + s[i] * s[j]
-            # term of V_i in thetadot_j^2 and of V_j in thetadot_i^2 (s_ji = -s_ij, B_ji = -B_ij)
-            w = A[i, j] * sij - B[i, j] * cij
+            sij, cij = angle_difference(s[i], c[i], s[j], c[j])
+            w = velocity_weight(A[i, j], B[i, j], sij, cij)
             out[i] += w * thd[j] * thd[j]
             out[j] -= w * thd[i] * thd[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def solve_spd(M, r, x):  # type: ignore[no-untyped-def]
     """Solve M x = r for symmetric positive definite M by Cholesky (M is overwritten).
 
@@ -106,7 +127,7 @@ def kinetic_energy(A, B, theta, thd):  # type: ignore[no-untyped-def]
         t += 0.5 * A[i, i] * thd[i] * thd[i]
         for j in range(i + 1, n):
             d = theta[i] - theta[j]
-            t += (A[i, j] * np.cos(d) + B[i, j] * np.sin(d)) * thd[i] * thd[j]
+            t += mass_entry(A[i, j], B[i, j], np.sin(d), np.cos(d)) * thd[i] * thd[j]
     return t
 
 

@@ -1,0 +1,214 @@
+"""The result of a run: named time series, status and statistics, and their files.
+
+Column names carry their unit (``knee_deg``, ``knee_gravity_torque_n_m``, ``kinetic_energy_j``);
+the same names are the CSV header, the JSON keys and the figures' labels. Every internal signal
+is recomputed from the saved states with the kernels' own force functions, so what is written is
+exactly what was integrated.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from limbsim import dynamics, forces
+from limbsim import rhs as rhs_mod
+
+#: Per-joint signal rows computed by :func:`joint_signals`, in this order.
+JOINT_SIGNALS = ("deg", "vel_deg_s", "acc_deg_s2", "passive_elastic_torque_n_m",
+                 "passive_damping_torque_n_m", "coupled_passive_torque_n_m", "active_torque_n_m",
+                 "active_target_deg", "active_saturated", "gravity_torque_n_m", "net_torque_n_m")
+#: Energy columns computed by :func:`energy_signals`.
+ENERGY_SIGNALS = ("kinetic_energy_j", "potential_energy_j", "elastic_energy_j",
+                  "dissipated_energy_j", "active_work_j", "coupled_work_j", "total_energy_j")
+
+
+@njit(cache=True)
+def joint_signals(km, t, X, out):  # type: ignore[no-untyped-def]
+    """Fill ``out`` (samples, joints, len(JOINT_SIGNALS)) from saved states ``X``.
+
+    Each sample re-evaluates the right-hand side, whose workspace then holds every term; the
+    gravity moment about joint j is -dV/dq_j = -sigma_j sum_{i >= j} G_i."""
+    Gs, Gk, sigma, D = km[2], km[3], km[4], km[7]
+    n = Gs.shape[0]
+    ws, Mw, dx = np.zeros((rhs_mod.WS_ROWS, n)), np.zeros((n, n)), np.empty(X.shape[1])
+    for k in range(X.shape[0]):
+        rhs_mod.rhs(t[k], X[k], km, ws, Mw, dx)
+        tail = 0.0
+        for j in range(n - 1, -1, -1):
+            tail += dynamics.gravity_entry(Gs[j], Gk[j], ws[rhs_mod.WS_SIN, j],
+                                           ws[rhs_mod.WS_COS, j])
+            o = out[k, j]
+            o[0] = ws[rhs_mod.WS_Q, j] * forces.RAD2DEG
+            o[1] = ws[rhs_mod.WS_QD, j] * forces.RAD2DEG
+            o[2] = sigma[j] * (dx[n + j] - (dx[n + j - 1] if j > 0 else 0.0)) * forces.RAD2DEG
+            o[3] = ws[rhs_mod.WS_ELASTIC, j]
+            o[4] = ws[rhs_mod.WS_DAMPING, j]
+            o[5] = ws[rhs_mod.WS_COUPLED, j]
+            o[6] = ws[rhs_mod.WS_ACTIVE, j]
+            o[7] = forces.pd_target(D[j, 2], D[j, 3], D[j, 4], D[j, 5], t[k])[0] * forces.RAD2DEG
+            o[8] = ws[rhs_mod.WS_SATURATED, j]
+            o[9] = -sigma[j] * tail
+            o[10] = o[3] + o[4] + o[5] + o[6] + o[9]
+
+
+@njit(cache=True)
+def energy_signals(km, X, out):  # type: ignore[no-untyped-def]
+    """Fill ``out`` (samples, len(ENERGY_SIGNALS)) from saved states ``X``."""
+    n = km[2].shape[0]
+    ws = np.zeros((rhs_mod.WS_ROWS, n))
+    for k in range(X.shape[0]):
+        kin, pot, el = rhs_mod.stored_energy(km, X[k], ws)
+        o = out[k]
+        o[0], o[1], o[2] = kin, pot, el
+        o[3], o[4], o[5] = X[k, 2 * n], X[k, 2 * n + 1], X[k, 2 * n + 2]
+        o[6] = kin + pot + el + o[3] - o[4] - o[5]
+
+
+@dataclass
+class Result:
+    """A finished (or stopped) run.
+
+    Attributes
+    ----------
+    columns
+        Ordered map of column name to array, ``time_s`` first, then each joint's ``<joint>_deg``
+        and ``<joint>_vel_deg_s``, then every other signal with its unit in its name.
+    status
+        ``completed``, ``settled``, ``diverged`` or ``singular``.
+    message
+        What happened, with time and state when the run stopped early.
+    stats
+        Solver statistics: solver, dt, steps, right-hand-side evaluations, wall time.
+    settle_time_s
+        When motion died out (settle detection on), else None.
+    scenario
+        The scenario as run (a :class:`limbsim.scenario.Scenario`), if any.
+    """
+
+    columns: dict[str, np.ndarray]
+    status: str
+    message: str
+    stats: dict[str, Any]
+    joints: tuple[str, ...]
+    settle_time_s: float | None = None
+    scenario: Any = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.columns[name]
+        except KeyError:
+            raise KeyError(f"no column {name!r}; columns: {', '.join(self.columns)}") from None
+
+    @property
+    def t(self) -> np.ndarray:
+        """Time, s."""
+        return self.columns["time_s"]
+
+    @property
+    def ok(self) -> bool:
+        """True if the run reached its end or settled."""
+        return self.status in ("completed", "settled")
+
+    def final_state(self) -> dict[str, float]:
+        """Last saved joint angles and velocities (deg, deg/s)."""
+        out = {}
+        for j in self.joints:
+            out[f"{j}_deg"] = float(self.columns[f"{j}_deg"][-1])
+            out[f"{j}_vel_deg_s"] = float(self.columns[f"{j}_vel_deg_s"][-1])
+        return out
+
+    def energy_balance(self) -> dict[str, float]:
+        """Initial and final energy account and its largest drift, J."""
+        total = self.columns["total_energy_j"]
+        return {"initial_j": float(total[0]), "final_j": float(total[-1]),
+                "max_abs_drift_j": float(np.max(np.abs(total - total[0]))),
+                "dissipated_j": float(self.columns["dissipated_energy_j"][-1]),
+                "active_work_j": float(self.columns["active_work_j"][-1])}
+
+    def summary(self) -> dict[str, Any]:
+        """The content of ``summary.json``."""
+        scenario = None
+        if self.scenario is not None:
+            from limbsim.scenario import scenario_to_dict
+
+            scenario = scenario_to_dict(self.scenario)
+        out: dict[str, Any] = {
+            "status": self.status,
+            "message": self.message,
+            "scenario": scenario,
+            "solver": self.stats,
+            "final_state": self.final_state(),
+            "energy_balance": self.energy_balance(),
+            "settle_time_s": self.settle_time_s,
+        }
+        out.update(self.extra)
+        return _json_safe(out)
+
+    def write_csv(self, path: str | Path) -> Path:
+        """Write the columns as CSV (header = column names), full double precision."""
+        path = Path(path)
+        data = np.column_stack(list(self.columns.values()))
+        np.savetxt(path, data, delimiter=",", header=",".join(self.columns), comments="",
+                   fmt="%.17g")
+        return path
+
+    def write(self, out_dir: str | Path) -> Path:
+        """Write ``trajectory.csv`` and ``summary.json`` into ``out_dir`` (created)."""
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        self.write_csv(out_dir / "trajectory.csv")
+        (out_dir / "summary.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
+        return out_dir
+
+
+def _json_safe(obj: Any) -> Any:
+    """Replace non-finite floats by strings so the JSON stays standard ("nan", "inf")."""
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, float | np.floating) and not math.isfinite(float(obj)):
+        return str(float(obj))
+    if isinstance(obj, np.floating | np.integer):
+        return obj.item()
+    return obj
+
+
+def build_columns(km: tuple, joints: tuple[str, ...], t: np.ndarray, X: np.ndarray, *,
+                  has_active: list[bool], has_limit: list[bool], coupled: bool
+                  ) -> dict[str, np.ndarray]:
+    """Named columns of a run from its saved states (signals that are always zero are left out:
+    active torque where a joint has no controller, coupled moments when the model is off)."""
+    n = len(joints)
+    js = np.empty((X.shape[0], n, len(JOINT_SIGNALS)))
+    joint_signals(km, t, X, js)
+    es = np.empty((X.shape[0], len(ENERGY_SIGNALS)))
+    energy_signals(km, X, es)
+    cols: dict[str, np.ndarray] = {"time_s": t}
+    for j, name in enumerate(joints):
+        cols[f"{name}_deg"] = js[:, j, 0]
+        cols[f"{name}_vel_deg_s"] = js[:, j, 1]
+    for j, name in enumerate(joints):
+        for s, sig in enumerate(JOINT_SIGNALS[2:], start=2):
+            if sig == "coupled_passive_torque_n_m" and not coupled:
+                continue
+            if sig in ("active_torque_n_m", "active_target_deg") and not has_active[j]:
+                continue
+            if sig == "active_saturated" and not has_limit[j]:
+                continue
+            cols[f"{name}_{sig}"] = js[:, j, s]
+    for e, sig in enumerate(ENERGY_SIGNALS):
+        if sig == "coupled_work_j" and not coupled:
+            continue
+        cols[sig] = es[:, e]
+    return cols
+
+

@@ -1,0 +1,161 @@
+"""The right-hand side x' = f(t, x) of a chain with its joint moments: the sum of the force terms.
+
+State layout (length ``2n + N_QUAD``)::
+
+    x = [theta_1..theta_n, thetadot_1..thetadot_n, E_dissipated, W_active, W_coupled]
+
+theta are absolute segment angles (:mod:`limbsim.dynamics`); the last three entries integrate
+the power of the viscous passive moment (energy dissipated, J), of the PD torques (work done on
+the limb, J) and of the coupled Riener-Edrich moment (work, J). They ride along with the same
+integrator, so the energy account T + V + U + E_dissipated - W_active - W_coupled is constant to
+the integrator's accuracy.
+
+``km`` is a tuple of arrays built by :func:`limbsim.simulate.kernel_model`::
+
+    (A, B, Gs, Gk, sigma, base, passive, active, coupled_idx, coupled_fixed_deg)
+
+``passive`` and ``active`` have one row per joint (see :mod:`limbsim.forces`); ``coupled_idx``
+holds the chain indices of hip, knee and ankle (-1 where absent, all -1 when the coupled model is
+off) and ``coupled_fixed_deg`` their fixed angles in degrees where absent.
+
+The loops are written out here rather than calling array functions: a compiled call with array
+arguments costs ~20 ns here, more than the arithmetic. The formulas themselves live once, in the
+scalar helpers of :mod:`limbsim.dynamics` and :mod:`limbsim.forces`, which numba inlines.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from limbsim import dynamics, forces, trig
+
+#: Number of integrated energy-account entries after the mechanical state.
+N_QUAD = 3
+
+#: Rows of the workspace ``ws`` (shape (WS_ROWS, n)). After a call of :func:`rhs` they hold the
+#: terms of that evaluation, which :mod:`limbsim.result` reads back as signals.
+WS_SIN, WS_COS, WS_Q, WS_QD, WS_ELASTIC, WS_DAMPING, WS_COUPLED, WS_ACTIVE, WS_SATURATED, \
+    WS_BIAS, WS_R, WS_ACC = range(12)
+WS_ROWS = 12
+
+#: Status codes shared by the kernels and :class:`limbsim.result.Result`.
+OK, NONFINITE, ENERGY_GROWTH, SINGULAR, SETTLED = 0, 1, 2, 3, 4
+
+
+def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Scratch arrays for :func:`rhs`: ``ws`` (WS_ROWS, n) and an n x n matrix."""
+    return np.zeros((WS_ROWS, n)), np.zeros((n, n))
+
+
+@njit(cache=True, inline="always")
+def joint_state(km, x, n, ws):  # type: ignore[no-untyped-def]
+    """Clinical joint angles and velocities q_i = sigma_i (theta_i - theta_{i-1}) into ws."""
+    sigma = km[4]
+    prev = km[5]
+    prevd = 0.0
+    for i in range(n):
+        ws[WS_Q, i] = sigma[i] * (x[i] - prev)
+        ws[WS_QD, i] = sigma[i] * (x[n + i] - prevd)
+        prev = x[i]
+        prevd = x[n + i]
+
+
+@njit(cache=True)
+def rhs(t, x, km, ws, Mw, dx):  # type: ignore[no-untyped-def]
+    """Fill ``dx`` = f(t, x) (and the terms rows of ``ws``). False if M is not positive definite."""
+    A, B, Gs, Gk, sigma = km[0], km[1], km[2], km[3], km[4]
+    P, D, cidx, cfix = km[6], km[7], km[8], km[9]
+    n = Gs.shape[0]
+    for i in range(n):
+        ws[WS_SIN, i], ws[WS_COS, i] = trig.sincos(x[i])
+    joint_state(km, x, n, ws)
+
+    # mass matrix and velocity-product + gravity terms (closed form, see limbsim.dynamics)
+    for i in range(n):
+        Mw[i, i] = A[i, i]
+        ws[WS_BIAS, i] = dynamics.gravity_entry(Gs[i], Gk[i], ws[WS_SIN, i], ws[WS_COS, i])
+    for i in range(n):
+        for j in range(i + 1, n):
+            sij, cij = dynamics.angle_difference(ws[WS_SIN, i], ws[WS_COS, i],
+                                                 ws[WS_SIN, j], ws[WS_COS, j])
+            Mw[i, j] = Mw[j, i] = dynamics.mass_entry(A[i, j], B[i, j], sij, cij)
+            w = dynamics.velocity_weight(A[i, j], B[i, j], sij, cij)
+            ws[WS_BIAS, i] += w * x[n + j] * x[n + j]
+            ws[WS_BIAS, j] -= w * x[n + i] * x[n + i]
+
+    p_diss = 0.0
+    p_active = 0.0
+    for j in range(n):
+        q = ws[WS_Q, j]
+        qd = ws[WS_QD, j]
+        # passive joint moment: exponential limits and viscous damping
+        ws[WS_ELASTIC, j] = forces.passive_elastic(P[j, 1], P[j, 2], P[j, 3], P[j, 4], P[j, 5],
+                                                   P[j, 6], q)
+        td = forces.passive_damping(P[j, 0], qd)
+        ws[WS_DAMPING, j] = td
+        p_diss -= td * qd
+        # PD tracking torque
+        ta = 0.0
+        sat = False
+        if D[j, 0] != 0.0 or D[j, 1] != 0.0:
+            ta, sat = forces.pd_torque(D[j, 0], D[j, 1], D[j, 2], D[j, 3], D[j, 4], D[j, 5],
+                                       D[j, 6], t, q, qd)
+        ws[WS_ACTIVE, j] = ta
+        ws[WS_SATURATED, j] = 1.0 if sat else 0.0
+        p_active += ta * qd
+        ws[WS_COUPLED, j] = 0.0
+
+    # coupled passive elastic moments (Riener & Edrich 1999), degrees as published
+    p_coupled = 0.0
+    if cidx[0] >= 0 or cidx[1] >= 0 or cidx[2] >= 0:
+        hip = ws[WS_Q, cidx[0]] * forces.RAD2DEG if cidx[0] >= 0 else cfix[0]
+        knee = ws[WS_Q, cidx[1]] * forces.RAD2DEG if cidx[1] >= 0 else cfix[1]
+        ankle = ws[WS_Q, cidx[2]] * forces.RAD2DEG if cidx[2] >= 0 else cfix[2]
+        mh, mk, ma = forces.riener_edrich_1999(hip, knee, ankle)
+        if cidx[0] >= 0:
+            ws[WS_COUPLED, cidx[0]] = mh
+        if cidx[1] >= 0:
+            ws[WS_COUPLED, cidx[1]] = mk
+        if cidx[2] >= 0:
+            ws[WS_COUPLED, cidx[2]] = ma
+        for j in range(n):
+            p_coupled += ws[WS_COUPLED, j] * ws[WS_QD, j]
+
+    # Q = J^T tau (each joint moment equal and opposite on its two segments), minus V + G
+    for i in range(n):
+        tau_i = ws[WS_ELASTIC, i] + ws[WS_DAMPING, i] + ws[WS_ACTIVE, i] + ws[WS_COUPLED, i]
+        ws[WS_R, i] = sigma[i] * tau_i - ws[WS_BIAS, i]
+        if i > 0:
+            ws[WS_R, i - 1] -= sigma[i] * tau_i
+    ok = dynamics.solve_spd(Mw, ws[WS_R], ws[WS_ACC])
+    for i in range(n):
+        dx[i] = x[n + i]
+        dx[n + i] = ws[WS_ACC, i]
+    dx[2 * n] = p_diss
+    dx[2 * n + 1] = p_active
+    dx[2 * n + 2] = p_coupled
+    return ok
+
+
+@njit(cache=True)
+def stored_energy(km, x, ws):  # type: ignore[no-untyped-def]
+    """(T, V, U): kinetic, gravitational and passive-elastic potential energy, J."""
+    A, B, Gs, Gk, P = km[0], km[1], km[2], km[3], km[6]
+    n = Gs.shape[0]
+    joint_state(km, x, n, ws)
+    kin = dynamics.kinetic_energy(A, B, x[:n], x[n:2 * n])
+    pot = dynamics.potential_energy(Gs, Gk, x[:n])
+    el = 0.0
+    for j in range(n):
+        el += forces.passive_elastic_energy(P[j, 1], P[j, 2], P[j, 3], P[j, 4], P[j, 5], P[j, 6],
+                                            ws[WS_Q, j])
+    return kin, pot, el
+
+
+@njit(cache=True)
+def energy_balance(km, x, ws):  # type: ignore[no-untyped-def]
+    """T + V + U + E_dissipated - W_active - W_coupled: constant for an exact solution, J."""
+    n = km[2].shape[0]
+    kin, pot, el = stored_energy(km, x, ws)
+    return kin + pot + el + x[2 * n] - x[2 * n + 1] - x[2 * n + 2]

@@ -1,0 +1,273 @@
+"""Integrators behind one entry point, :func:`integrate`.
+
+Fixed step (compiled, the same kernels serve single runs and batches):
+
+- ``rk4``: the classical fourth-order Runge-Kutta method (the seed's section 1.5), order 4;
+- ``semi-implicit-euler``: v += a dt, then q += v dt (the course's arm program), order 1,
+  symplectic for conservative forces.
+
+Adaptive (scipy.integrate.solve_ivp calling the same compiled right-hand side): ``DOP853``
+(explicit, order 8), ``Radau`` (implicit, for stiff runs: steep exponential limits, muscles),
+``LSODA`` (switches automatically).
+
+Every method stops a diverging run instead of clamping: a non-finite state, a mass matrix that is
+no longer positive definite, or an energy account that grows by more than ``ENERGY_GROWTH_TOL``
+of the model's energy scale without a source. The states up to that point are kept.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from limbsim import rhs as rhs_mod
+from limbsim.rhs import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR, WS_QD, WS_ROWS
+
+FIXED_STEP = ("rk4", "semi-implicit-euler")
+ADAPTIVE = ("DOP853", "Radau", "LSODA")
+INTEGRATORS = FIXED_STEP + ADAPTIVE
+
+#: Order of accuracy of each fixed-step method (tests check the observed order against it).
+ORDER = {"rk4": 4, "semi-implicit-euler": 1}
+
+#: Allowed growth of the energy account, as a fraction of the model's energy scale (the sum of
+#: its gravity constants plus the initial kinetic and elastic energy), before a run is declared
+#: diverging. RK4 at 1 ms keeps the account to ~1e-9 of the scale; semi-implicit Euler
+#: oscillates by O(dt) without drift.
+ENERGY_GROWTH_TOL = 0.05
+#: Check the energy account every this many steps (it costs about one right-hand side).
+ENERGY_CHECK_EVERY = 16
+
+
+@dataclass(frozen=True)
+class Integration:
+    """Raw output of :func:`integrate`: saved times and states, status and statistics."""
+
+    t: np.ndarray
+    x: np.ndarray
+    status: int
+    message: str
+    nsteps: int
+    nfev: int
+    settle_time_s: float | None
+    wall_time_s: float
+
+
+@njit(cache=True)
+def _step_rk4(t, x, dt, km, ws, Mw, k1, k2, k3, k4, xt, xn):  # type: ignore[no-untyped-def]
+    ok = rhs_mod.rhs(t, x, km, ws, Mw, k1)
+    for i in range(x.shape[0]):
+        xt[i] = x[i] + 0.5 * dt * k1[i]
+    ok &= rhs_mod.rhs(t + 0.5 * dt, xt, km, ws, Mw, k2)
+    for i in range(x.shape[0]):
+        xt[i] = x[i] + 0.5 * dt * k2[i]
+    ok &= rhs_mod.rhs(t + 0.5 * dt, xt, km, ws, Mw, k3)
+    for i in range(x.shape[0]):
+        xt[i] = x[i] + dt * k3[i]
+    ok &= rhs_mod.rhs(t + dt, xt, km, ws, Mw, k4)
+    for i in range(x.shape[0]):
+        xn[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return ok
+
+
+@njit(cache=True)
+def _step_semi_implicit_euler(t, x, dt, km, ws, Mw, k1, xn):  # type: ignore[no-untyped-def]
+    n = km[2].shape[0]
+    ok = rhs_mod.rhs(t, x, km, ws, Mw, k1)
+    for i in range(n):
+        xn[n + i] = x[n + i] + dt * k1[n + i]
+        xn[i] = x[i] + dt * xn[n + i]
+    for i in range(2 * n, x.shape[0]):
+        xn[i] = x[i] + dt * k1[i]
+    return ok
+
+
+@njit(cache=True)
+def integrate_fixed(method, km, x0, t0, dt, nsteps, save_every, settle_vel, settle_steps,
+                    energy_tol, out):  # type: ignore[no-untyped-def]
+    """Advance ``x0`` by ``nsteps`` fixed steps, saving every ``save_every``-th state in ``out``.
+
+    method 0 = RK4, 1 = semi-implicit Euler. ``settle_steps`` > 0 ends the run once every joint
+    speed has stayed below ``settle_vel`` (rad/s) for that many steps. Returns (status, number of
+    saved rows, steps taken, step where the settled window began or -1). The last state reached
+    is always saved."""
+    nx = x0.shape[0]
+    n = km[2].shape[0]
+    ws, Mw = np.zeros((WS_ROWS, n)), np.zeros((n, n))
+    k1, k2, k3, k4 = np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx)
+    xt, x, xn = np.empty(nx), x0.copy(), np.empty(nx)
+    e0 = rhs_mod.energy_balance(km, x, ws)
+    out[0, :] = x
+    nsaved = 1
+    quiet = 0
+    status = OK
+    settle_start = -1
+    k = 0
+    while k < nsteps:
+        t = t0 + k * dt
+        if method == 0:
+            ok = _step_rk4(t, x, dt, km, ws, Mw, k1, k2, k3, k4, xt, xn)
+        else:
+            ok = _step_semi_implicit_euler(t, x, dt, km, ws, Mw, k1, xn)
+        if not ok:
+            # M(theta) is positive definite for any finite state of a chain with positive
+            # masses; losing it numerically means the state has already run away
+            grown = not rhs_mod.energy_balance(km, x, ws) - e0 <= energy_tol
+            status = ENERGY_GROWTH if grown else SINGULAR
+            break
+        finite = True
+        for i in range(nx):
+            if not np.isfinite(xn[i]):
+                finite = False
+        if not finite:
+            status = NONFINITE
+            break
+        x[:] = xn
+        k += 1
+        if k % save_every == 0:
+            out[nsaved, :] = x
+            nsaved += 1
+        if k % ENERGY_CHECK_EVERY == 0 and rhs_mod.energy_balance(km, x, ws) - e0 > energy_tol:
+            status = ENERGY_GROWTH
+            break
+        if settle_steps > 0:
+            rhs_mod.joint_state(km, x, n, ws)
+            still = True
+            for i in range(n):
+                if abs(ws[WS_QD, i]) >= settle_vel:
+                    still = False
+            quiet = quiet + 1 if still else 0
+            if quiet >= settle_steps:
+                status = SETTLED
+                settle_start = k - quiet + 1
+                break
+    if k % save_every != 0 or status != OK:
+        if k % save_every != 0:
+            out[nsaved, :] = x
+            nsaved += 1
+    return status, nsaved, k, settle_start
+
+
+def energy_scale(km: tuple, x0: np.ndarray) -> float:
+    """The energy scale that :data:`ENERGY_GROWTH_TOL` is a fraction of, J."""
+    ws, _ = rhs_mod.workspace(km[2].shape[0])
+    kin, _, el = rhs_mod.stored_energy(km, x0, ws)
+    return float(np.sum(np.abs(km[2])) + np.sum(np.abs(km[3])) + abs(kin) + abs(el)) + 1e-6
+
+
+_MESSAGES = {
+    OK: "completed",
+    SETTLED: "settled: every joint speed stayed below the threshold",
+    NONFINITE: "diverged: the state became non-finite",
+    ENERGY_GROWTH: "diverged: the energy account grew without a source",
+    SINGULAR: "stopped: the mass matrix is not positive definite",
+}
+
+
+def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, duration: float,
+              save_every: int = 1, t0: float = 0.0, settle_velocity: float | None = None,
+              settle_time: float = 0.5, energy_check: bool = True, rtol: float = 1e-9,
+              atol: float = 1e-11) -> Integration:
+    """Integrate the chain ``km`` from state ``x0`` (see :mod:`limbsim.rhs`).
+
+    Parameters
+    ----------
+    solver
+        One of :data:`INTEGRATORS`.
+    dt, duration
+        Step (fixed-step methods) or output interval (adaptive, with ``save_every``), and the
+        length of the run, s.
+    save_every
+        Keep every k-th step; the last state reached is always kept.
+    settle_velocity, settle_time
+        If given, stop once every joint speed (rad/s) stayed below ``settle_velocity`` for
+        ``settle_time`` seconds; ``settle_time_s`` of the result is when that quiet window began.
+    energy_check
+        Stop when the energy account grows by more than :data:`ENERGY_GROWTH_TOL` of the scale.
+    rtol, atol
+        Tolerances of the adaptive methods.
+    """
+    nsteps = int(round(duration / dt))
+    tol = ENERGY_GROWTH_TOL * energy_scale(km, x0) if energy_check else math.inf
+    start = time.perf_counter()
+    if solver in FIXED_STEP:
+        out = np.empty((nsteps // save_every + 2, x0.shape[0]))
+        settle_steps = int(round(settle_time / dt)) if settle_velocity is not None else 0
+        status, nsaved, k, settle_start = integrate_fixed(
+            FIXED_STEP.index(solver), km, np.ascontiguousarray(x0, float), t0, dt, nsteps,
+            save_every, settle_velocity or 0.0, settle_steps, tol, out)
+        steps = np.arange(nsaved) * save_every
+        steps[-1] = min(steps[-1], k)
+        t = t0 + steps * dt
+        nfev = k * (4 if solver == "rk4" else 1)
+        settle = t0 + settle_start * dt if status == SETTLED else None
+        return Integration(t, out[:nsaved].copy(), int(status), _MESSAGES[int(status)], int(k),
+                           int(nfev), settle, time.perf_counter() - start)
+    if solver in ADAPTIVE:
+        return _integrate_adaptive(km, x0, solver, dt * save_every, duration, t0, settle_velocity,
+                                   settle_time, tol, rtol, atol, start)
+    raise ValueError(f"unknown solver {solver!r}; choose one of {', '.join(INTEGRATORS)}")
+
+
+def _integrate_adaptive(km: tuple, x0: np.ndarray, solver: str, dt_out: float, duration: float,
+                        t0: float, settle_velocity: float | None, settle_time: float, tol: float,
+                        rtol: float, atol: float, start: float) -> Integration:
+    """solve_ivp with the compiled right-hand side; divergence and settling found on the output
+    grid, the result truncated there."""
+    from scipy.integrate import solve_ivp
+
+    n = km[2].shape[0]
+    ws, Mw = rhs_mod.workspace(n)
+    singular = []
+
+    def f(t: float, x: np.ndarray) -> np.ndarray:
+        dx = np.empty_like(x)
+        if not rhs_mod.rhs(t, np.ascontiguousarray(x), km, ws, Mw, dx):
+            singular.append(t)
+            dx[:] = np.nan
+        return dx
+
+    nout = int(round(duration / dt_out))
+    t_eval = t0 + np.arange(nout + 1) * dt_out
+    t_eval[-1] = min(t_eval[-1], t0 + duration)
+    sol = solve_ivp(f, (t0, t0 + duration), np.asarray(x0, float), method=solver, t_eval=t_eval,
+                    rtol=rtol, atol=atol)
+    t, x = sol.t, sol.y.T.copy()
+    status = OK if sol.status == 0 else NONFINITE
+    if singular:
+        status = SINGULAR
+    bad = ~np.all(np.isfinite(x), axis=1)
+    e = np.array([rhs_mod.energy_balance(km, row, ws) if np.all(np.isfinite(row)) else np.inf
+                  for row in x])
+    grown = e - e[0] > tol
+    cut = len(t)
+    if bad.any() or grown.any():
+        first = int(np.argmax(bad | grown))
+        status = NONFINITE if bad[first] else ENERGY_GROWTH
+        cut = max(first, 1)
+    settle = None
+    if settle_velocity is not None and cut > 1:
+        qd = np.array([np.abs(_joint_vel(km, row, n)) for row in x[:cut]])
+        still = np.all(qd < settle_velocity, axis=1)
+        need = max(int(round(settle_time / dt_out)), 1)
+        run = 0
+        for i, s in enumerate(still):
+            run = run + 1 if s else 0
+            if run >= need:
+                settle = float(t[i - run + 1]) if i - run + 1 >= 0 else float(t[0])
+                cut = i + 1
+                status = SETTLED
+                break
+    msg = _MESSAGES[status] if status != NONFINITE or bad.any() else f"{_MESSAGES[status]} ({sol.message})"
+    return Integration(t[:cut], x[:cut], status, msg, int(len(sol.t)), int(sol.nfev), settle,
+                       time.perf_counter() - start)
+
+
+def _joint_vel(km: tuple, x: np.ndarray, n: int) -> np.ndarray:
+    ws, _ = rhs_mod.workspace(n)
+    rhs_mod.stored_energy(km, x, ws)  # fills the joint state rows
+    return ws[WS_QD].copy()
