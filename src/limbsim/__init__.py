@@ -3,16 +3,55 @@
 From a person's body mass and height, limbsim builds Lagrangian models of the arm
 (shoulder-elbow-wrist), the leg (hip-knee-ankle) and the seated knee, and simulates them.
 
-    >>> from limbsim import Subject, build_model
-    >>> arm = build_model("arm", Subject(mass_kg=70, height_m=1.72), table="course")
+    >>> import limbsim
+    >>> result = limbsim.run("knee-pendulum")          # a built-in scenario
+    >>> result["knee_deg"][:3]                         # named arrays, units in the names
+    >>> arm = limbsim.build_model("arm", limbsim.Subject(mass_kg=70, height_m=1.72), "course")
 
-Heavy modules (SymPy, matplotlib, scipy, FastAPI) are imported only when used.
+Everything is imported lazily, so ``import limbsim`` and ``limbsim --help`` stay fast; numba,
+SymPy, matplotlib, scipy and FastAPI load only when a feature needs them.
 """
 
-from limbsim.errors import InputError, LimbsimError, SimulationError
-from limbsim.model import Chain, SphericalKnee, build_model
-from limbsim.subject import Subject
+from __future__ import annotations
 
-__all__ = ["Chain", "InputError", "LimbsimError", "SimulationError", "Subject", "SphericalKnee",
-           "build_model"]
+import importlib
+from typing import TYPE_CHECKING, Any
+
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    "Subject": "limbsim.subject",
+    "InputError": "limbsim.errors",
+    "LimbsimError": "limbsim.errors",
+    "SimulationError": "limbsim.errors",
+    "Chain": "limbsim.model",
+    "SphericalKnee": "limbsim.model",
+    "build_model": "limbsim.model",
+    "build_chain": "limbsim.model",
+    "Muscle": "limbsim.muscle",
+    "Stimulation": "limbsim.muscle",
+    "Result": "limbsim.result",
+    "Scenario": "limbsim.scenario",
+    "load_scenario": "limbsim.scenario",
+    "run": "limbsim.simulate",
+    "simulate": "limbsim.simulate",
+}
+
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:
+    from limbsim.errors import InputError, LimbsimError, SimulationError
+    from limbsim.model import Chain, SphericalKnee, build_chain, build_model
+    from limbsim.muscle import Muscle, Stimulation
+    from limbsim.result import Result
+    from limbsim.scenario import Scenario, load_scenario
+    from limbsim.simulate import run, simulate
+    from limbsim.subject import Subject
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module 'limbsim' has no attribute {name!r}") from None
+    return getattr(importlib.import_module(module), name)

@@ -23,15 +23,18 @@ from limbsim import rhs as rhs_mod
 #: Per-joint signal rows computed by :func:`joint_signals`, in this order.
 JOINT_SIGNALS = ("deg", "vel_deg_s", "acc_deg_s2", "passive_elastic_torque_n_m",
                  "passive_damping_torque_n_m", "coupled_passive_torque_n_m", "active_torque_n_m",
-                 "active_target_deg", "active_saturated", "gravity_torque_n_m", "net_torque_n_m")
+                 "active_target_deg", "active_saturated", "muscle_torque_n_m",
+                 "gravity_torque_n_m", "net_torque_n_m")
 #: Energy columns computed by :func:`energy_signals`.
 ENERGY_SIGNALS = ("kinetic_energy_j", "potential_energy_j", "elastic_energy_j",
-                  "dissipated_energy_j", "active_work_j", "coupled_work_j", "total_energy_j")
+                  "dissipated_energy_j", "active_work_j", "coupled_work_j", "muscle_work_j",
+                  "total_energy_j")
 
 
 @njit(cache=True)
-def joint_signals(km, t, X, out):  # type: ignore[no-untyped-def]
-    """Fill ``out`` (samples, joints, len(JOINT_SIGNALS)) from saved states ``X``.
+def joint_signals(km, t, X, out, mus):  # type: ignore[no-untyped-def]
+    """Fill ``out`` (samples, joints, len(JOINT_SIGNALS)) and ``mus`` (samples,
+    len(MUSCLE_SIGNALS)) from saved states ``X``.
 
     Each sample re-evaluates the right-hand side, whose workspace then holds every term; the
     gravity moment about joint j is -dV/dq_j = -sigma_j sum_{i >= j} G_i."""
@@ -54,8 +57,11 @@ def joint_signals(km, t, X, out):  # type: ignore[no-untyped-def]
             o[6] = ws[rhs_mod.WS_ACTIVE, j]
             o[7] = forces.pd_target(D[j, 2], D[j, 3], D[j, 4], D[j, 5], t[k])[0] * forces.RAD2DEG
             o[8] = ws[rhs_mod.WS_SATURATED, j]
-            o[9] = -sigma[j] * tail
-            o[10] = o[3] + o[4] + o[5] + o[6] + o[9]
+            o[9] = ws[rhs_mod.WS_MUSCLE, j]
+            o[10] = -sigma[j] * tail
+            o[11] = o[3] + o[4] + o[5] + o[6] + o[9] + o[10]
+        for i in range(mus.shape[1]):
+            mus[k, i] = ws[rhs_mod.MS_S + i, 0]
 
 
 @njit(cache=True)
@@ -66,9 +72,10 @@ def energy_signals(km, X, out):  # type: ignore[no-untyped-def]
     for k in range(X.shape[0]):
         kin, pot, el = rhs_mod.stored_energy(km, X[k], ws)
         o = out[k]
+        e = 2 * n + rhs_mod.N_MUSCLE
         o[0], o[1], o[2] = kin, pot, el
-        o[3], o[4], o[5] = X[k, 2 * n], X[k, 2 * n + 1], X[k, 2 * n + 2]
-        o[6] = kin + pot + el + o[3] - o[4] - o[5]
+        o[3], o[4], o[5], o[6] = X[k, e], X[k, e + 1], X[k, e + 2], X[k, e + 3]
+        o[7] = kin + pot + el + o[3] - o[4] - o[5] - o[6]
 
 
 @dataclass
@@ -128,10 +135,13 @@ class Result:
     def energy_balance(self) -> dict[str, float]:
         """Initial and final energy account and its largest drift, J."""
         total = self.columns["total_energy_j"]
-        return {"initial_j": float(total[0]), "final_j": float(total[-1]),
-                "max_abs_drift_j": float(np.max(np.abs(total - total[0]))),
-                "dissipated_j": float(self.columns["dissipated_energy_j"][-1]),
-                "active_work_j": float(self.columns["active_work_j"][-1])}
+        out = {"initial_j": float(total[0]), "final_j": float(total[-1]),
+               "max_abs_drift_j": float(np.max(np.abs(total - total[0]))),
+               "dissipated_j": float(self.columns["dissipated_energy_j"][-1])}
+        for work in ("active_work_j", "coupled_work_j", "muscle_work_j"):
+            if work in self.columns:
+                out[work] = float(self.columns[work][-1])
+        return out
 
     def summary(self) -> dict[str, Any]:
         """The content of ``summary.json``."""
@@ -183,13 +193,15 @@ def _json_safe(obj: Any) -> Any:
 
 
 def build_columns(km: tuple, joints: tuple[str, ...], t: np.ndarray, X: np.ndarray, *,
-                  has_active: list[bool], has_limit: list[bool], coupled: bool
-                  ) -> dict[str, np.ndarray]:
+                  has_active: list[bool], has_limit: list[bool], coupled: bool,
+                  muscle_joint: int | None = None) -> dict[str, np.ndarray]:
     """Named columns of a run from its saved states (signals that are always zero are left out:
-    active torque where a joint has no controller, coupled moments when the model is off)."""
+    active torque where a joint has no controller, coupled moments when the model is off,
+    muscle signals without a muscle)."""
     n = len(joints)
     js = np.empty((X.shape[0], n, len(JOINT_SIGNALS)))
-    joint_signals(km, t, X, js)
+    mus = np.empty((X.shape[0], len(rhs_mod.MUSCLE_SIGNALS)))
+    joint_signals(km, t, X, js, mus)
     es = np.empty((X.shape[0], len(ENERGY_SIGNALS)))
     energy_signals(km, X, es)
     cols: dict[str, np.ndarray] = {"time_s": t}
@@ -204,9 +216,15 @@ def build_columns(km: tuple, joints: tuple[str, ...], t: np.ndarray, X: np.ndarr
                 continue
             if sig == "active_saturated" and not has_limit[j]:
                 continue
+            if sig == "muscle_torque_n_m" and muscle_joint != j:
+                continue
             cols[f"{name}_{sig}"] = js[:, j, s]
+    if muscle_joint is not None:
+        for i, sig in enumerate(rhs_mod.MUSCLE_SIGNALS):
+            cols[sig] = mus[:, i]
     for e, sig in enumerate(ENERGY_SIGNALS):
-        if sig == "coupled_work_j" and not coupled:
+        if (sig == "coupled_work_j" and not coupled) or (sig == "muscle_work_j"
+                                                        and muscle_joint is None):
             continue
         cols[sig] = es[:, e]
     return cols

@@ -19,6 +19,7 @@ from limbsim import solvers
 from limbsim.errors import SimulationError
 from limbsim.forces import RAD2DEG
 from limbsim.model import Chain, build_chain
+from limbsim.muscle import MUSCLE_ROW, Muscle, Stimulation
 from limbsim.result import Result, build_columns
 from limbsim.rhs import ENERGY_GROWTH, N_QUAD, NONFINITE, SETTLED, SINGULAR
 from limbsim.subject import Subject
@@ -83,21 +84,33 @@ def coupled_rows(chain: Chain, model: str = "none", fixed_deg: Mapping[str, floa
 
 
 def kernel_model(chain: Chain, passive: np.ndarray, active: np.ndarray,
-                 coupled: tuple[np.ndarray, np.ndarray]) -> tuple:
+                 coupled: tuple[np.ndarray, np.ndarray], muscle: Muscle | None = None,
+                 stimulation: Stimulation | None = None) -> tuple:
     """The tuple of arrays the compiled kernels take (layout in :mod:`limbsim.rhs`)."""
     idx, fixed = coupled
+    if muscle is not None:
+        if muscle.joint not in chain.joints:
+            raise ValueError(f"the muscle spans {muscle.joint!r}, which the {chain.kind} model "
+                             f"lacks; joints: {', '.join(chain.joints)}")
+        mrow = muscle.row(chain.joints.index(muscle.joint))
+    else:
+        mrow = np.zeros(MUSCLE_ROW)
+    stim = stimulation if stimulation is not None else Stimulation()
     return (chain.A, chain.B, chain.Gs, chain.Gk, chain.sigma, float(chain.base_rad),
             np.ascontiguousarray(passive), np.ascontiguousarray(active),
-            np.ascontiguousarray(idx), np.ascontiguousarray(fixed))
+            np.ascontiguousarray(idx), np.ascontiguousarray(fixed), mrow, stim.row(),
+            np.ascontiguousarray(stim.times_s), np.ascontiguousarray(stim.values))
 
 
-def initial_state(chain: Chain, q_rad: Sequence[float], qd_rad: Sequence[float]) -> np.ndarray:
-    """State vector from joint angles and velocities (rad, rad/s); energy account at zero."""
+def initial_state(chain: Chain, q_rad: Sequence[float], qd_rad: Sequence[float],
+                  activation: float = 0.0) -> np.ndarray:
+    """State vector from joint angles and velocities (rad, rad/s): muscle at ``activation`` with
+    full fitness, energy account at zero."""
     q = np.asarray(q_rad, dtype=float)
     qd = np.asarray(qd_rad, dtype=float)
     theta = chain.segment_angles(q)
     thd = np.cumsum(chain.sigma * qd)
-    return np.concatenate([theta, thd, np.zeros(N_QUAD)])
+    return np.concatenate([theta, thd, [activation, 1.0, 0.0], np.zeros(N_QUAD)])
 
 
 def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
@@ -107,6 +120,8 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
              solver: str = "rk4", dt: float = 1e-3, duration: float = 5.0, save_every: int = 1,
              settle_velocity_deg_s: float | None = None, settle_time_s: float = 0.5,
              energy_check: bool = True, rtol: float = 1e-9, atol: float = 1e-11,
+             muscle: Muscle | None = None, stimulation: Stimulation | None = None,
+             initial_activation: float = 0.0,
              scenario: Any = None, raise_on_divergence: bool = True) -> Result:
     """Simulate ``chain`` and return a :class:`Result` with every signal.
 
@@ -117,8 +132,9 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
     qd0 = [math.radians((initial_vel_deg_s or {}).get(j, 0.0)) for j in chain.joints]
     P = passive_rows(chain, passive)
     D = active_rows(chain, active)
-    km = kernel_model(chain, P, D, coupled_rows(chain, coupled, coupled_fixed_deg))
-    x0 = initial_state(chain, q0, qd0)
+    km = kernel_model(chain, P, D, coupled_rows(chain, coupled, coupled_fixed_deg), muscle,
+                      stimulation)
+    x0 = initial_state(chain, q0, qd0, initial_activation)
     settle = math.radians(settle_velocity_deg_s) if settle_velocity_deg_s is not None else None
     out = solvers.integrate(km, x0, solver=solver, dt=dt, duration=duration,
                             save_every=save_every, settle_velocity=settle,
@@ -128,7 +144,8 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
                             has_active=[bool(D[j, 0] or D[j, 1]) for j in range(chain.n)],
                             has_limit=[bool(math.isfinite(D[j, 6]) and (D[j, 0] or D[j, 1]))
                                        for j in range(chain.n)],
-                            coupled=coupled != "none")
+                            coupled=coupled != "none",
+                            muscle_joint=chain.joints.index(muscle.joint) if muscle else None)
     status = _STATUS[out.status]
     message = out.message
     if status in ("diverged", "singular"):
