@@ -36,7 +36,8 @@ from limbsim.scenario import (
 from limbsim.subject import Subject
 
 BUILTINS = ("arm-active-1", "arm-active-2", "arm-active-3", "arm-passive-normal",
-            "arm-passive-overdamped", "arm-passive-underdamped", "knee-pendulum", "leg-passive")
+            "arm-passive-overdamped", "arm-passive-underdamped", "knee-extension", "knee-pendulum",
+            "leg-passive")
 
 MINIMAL_KNEE = """
 model = "knee"

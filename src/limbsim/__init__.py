@@ -37,7 +37,9 @@ _EXPORTS = {
     "simulate": "limbsim.simulate",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = ["Chain", "InputError", "LimbsimError", "Muscle", "Result", "Scenario",
+           "SimulationError", "SphericalKnee", "Stimulation", "Subject", "build_chain",
+           "build_model", "load_scenario", "run", "simulate"]
 
 if TYPE_CHECKING:
     from limbsim.errors import InputError, LimbsimError, SimulationError

@@ -79,6 +79,7 @@ arm-passive-overdamped     arm   the same with the course's heavy damping (stiff
 arm-active-1, -2, -3       arm   course active Conditions 1-3, PD tracking of a 0.5 Hz reaching motion
 leg-passive                leg   passive swing from a raised thigh (hip 45 deg), course Table 1.1
 knee-pendulum              knee  pendulum test: passive knee (Davy & Audu 1987) released from extension
+knee-extension             knee  active FES knee extension: stimulated quadriceps (course muscle chain)
 ========================== ===== ======================================================================
 
 Extending the schema. A new table is a new :class:`_Table` subclass and one field of
@@ -298,6 +299,141 @@ class CoupledPassiveConfig(_Table):
                                description="Ankle angle used when the model has no ankle, deg.")
 
 
+class MuscleConfig(_Table):
+    """``[muscle]``: one Hill-type muscle driven by electrical stimulation (the seeds' quadriceps).
+
+    Keys and defaults are those of :class:`limbsim.muscle.Muscle` (equations and references in
+    :mod:`limbsim.muscle`). Omit the table for a passive run.
+    """
+
+    joint: str = _field("knee", allowed="a joint of the model", description="Joint spanned.")
+    direction: Literal[-1, 1] = _field(-1, allowed="-1 (extensor) or 1 (flexor)",
+                                       description="Sign of the muscle's joint moment.")
+    fmax_n: float = _finite(1800.0, gt=0.0, le=20000.0, allowed="0 < fmax_n <= 20000 N",
+                            description="Maximum isometric force, N (course 1800 N).")
+    optimal_fiber_length_m: float = _finite(0.087, gt=0.0, le=0.5, allowed="0 to 0.5 m",
+                                            description="Optimal fiber length l_opt, m.")
+    vmax_m_s: float | None = _finite(None, gt=0.0, le=20.0, allowed="0 to 20 m/s (default 10 l_opt/s)",
+                                     description="Maximum shortening velocity, m/s.")
+    optimal_angle_deg: float = _finite(60.0, ge=-30.0, le=180.0, allowed="-30 to 180 deg",
+                                       description="Joint angle where the fiber is at l_opt, deg.")
+    force_length: Literal["parabola", "gaussian", "geyer"] = _field(
+        "parabola", allowed="parabola, gaussian or geyer", description="Force-length curve.")
+    force_length_width: float | None = _finite(None, gt=0.0, le=5.0, allowed="0 to 5",
+                                               description="Width of the force-length curve.")
+    fv_curvature: float = _finite(2.5, gt=0.0, le=20.0, allowed="0 to 20",
+                                  description="K of the concentric hyperbola (course 2.5).")
+    fv_eccentric_max: float = _finite(1.5, ge=1.0, le=3.0, allowed="1 to 3",
+                                      description="Eccentric force asymptote N.")
+    moment_arm: Literal["constant", "geyer"] = _field("constant", allowed="constant or geyer",
+                                                      description="Moment-arm model.")
+    moment_arm_m: float | None = _finite(None, gt=0.0, le=0.2, allowed="0 to 0.2 m",
+                                         description="r0, m (0.04 constant, 0.06 geyer).")
+    phi_max_deg: float = _finite(165.0, ge=0.0, le=360.0, allowed="0 to 360 deg",
+                                 description="Geyer's inner angle of maximum moment arm, deg.")
+    rho: float | None = _finite(None, gt=0.0, le=1.0, allowed="0 < rho <= 1",
+                                description="Fiber/tendon length factor (1 constant, 0.7 geyer).")
+    recruitment: Literal["tanh", "linear"] = _field("tanh", allowed="tanh or linear",
+                                                    description="Recruitment curve.")
+    threshold: float = _finite(0.1, ge=0.0, lt=1.0, allowed="0 <= threshold < 1",
+                               description="Linear recruitment threshold (stimulus units).")
+    saturation: float = _finite(0.9, gt=0.0, le=1.0, allowed="threshold < saturation <= 1",
+                                description="Linear recruitment saturation (stimulus units).")
+    activation: Literal["course", "opensim"] = _field(
+        "course", allowed="course or opensim", description="Activation time-constant preset.")
+    t_rise_s: float | None = _finite(None, gt=0.0, le=2.0, allowed="0 to 2 s",
+                                     description="Activation time constant t_r, s.")
+    t_fall_s: float | None = _finite(None, gt=0.0, le=2.0, allowed="0 to 2 s",
+                                     description="Deactivation time constant t_f, s.")
+    parallel_elastic: bool = _field(False, allowed="true or false",
+                                    description="Add the passive parallel element.")
+    fatigue: bool = _field(False, allowed="true or false",
+                           description="Riener & Veltink (1998) fatigue.")
+    fitness_min: float = _finite(0.2, ge=0.0, lt=1.0, allowed="0 to 1", description="mu_min.")
+    t_fatigue_s: float = _finite(30.0, gt=0.0, allowed="> 0 s", description="T_fat, s.")
+    t_recovery_s: float = _finite(50.0, gt=0.0, allowed="> 0 s", description="T_rec, s.")
+
+    @model_validator(mode="after")
+    def _recruitment_range(self) -> MuscleConfig:
+        if self.recruitment == "linear" and not self.threshold < self.saturation:
+            raise _Invalid("saturation", self.saturation,
+                           f"greater than threshold = {self.threshold:g}")
+        return self
+
+    def build(self) -> Any:
+        """The :class:`limbsim.muscle.Muscle` of this table."""
+        from limbsim.muscle import Muscle
+
+        return Muscle(**self.model_dump())
+
+
+class StimulationConfig(_Table):
+    """``[stimulation]``: the normalized stimulus s(t) in 0..1 (see :class:`limbsim.muscle.Stimulation`).
+
+    ``profile``: none | step | ramp | trapezoid | csv | pid. ``csv_path`` names a CSV with
+    ``time_s`` and ``stimulus`` columns (a path relative to the working directory); ``pid`` drives
+    the joint to ``target_deg`` with gains kp (1/rad), ki (1/(rad s)), kd (s/rad).
+    """
+
+    profile: Literal["none", "step", "ramp", "trapezoid", "csv", "pid"] = _field(
+        "none", allowed="none, step, ramp, trapezoid, csv or pid", description="Stimulus profile.")
+    amplitude: float = _finite(1.0, ge=0.0, le=1.0, allowed="0 to 1", description="Stimulus level.")
+    onset_s: float = _finite(0.0, ge=0.0, allowed=">= 0 s", description="Start of stimulation, s.")
+    rise_s: float = _finite(0.0, ge=0.0, allowed=">= 0 s", description="Ramp-up time, s.")
+    plateau_s: float = _finite(0.0, ge=0.0, allowed=">= 0 s", description="Plateau time, s.")
+    fall_s: float = _finite(0.0, ge=0.0, allowed=">= 0 s", description="Ramp-down time, s.")
+    csv_path: str | None = _field(None, allowed="a CSV file with time_s and stimulus columns",
+                                  description="Stimulus time series.")
+    target_deg: float = _finite(30.0, ge=-30.0, le=180.0, allowed="-30 to 180 deg",
+                                description="PID target angle, deg.")
+    kp: float = _finite(0.0, ge=0.0, allowed=">= 0 per rad", description="PID proportional gain.")
+    ki: float = _finite(0.0, ge=0.0, allowed=">= 0 per rad s", description="PID integral gain.")
+    kd: float = _finite(0.0, ge=0.0, allowed=">= 0 s per rad", description="PID derivative gain.")
+
+    @model_validator(mode="after")
+    def _profile_needs(self) -> StimulationConfig:
+        if self.profile in ("ramp", "trapezoid") and self.rise_s <= 0.0:
+            raise _Invalid("rise_s", self.rise_s, f"> 0 s for the {self.profile} profile")
+        if self.profile == "trapezoid" and self.fall_s <= 0.0:
+            raise _Invalid("fall_s", self.fall_s, "> 0 s for the trapezoid profile")
+        if self.profile == "csv" and self.csv_path is None:
+            raise _Invalid("csv_path", _MISSING, "a CSV path for the csv profile")
+        if self.profile == "pid" and self.kp == 0.0 and self.ki == 0.0:
+            raise _Invalid("kp", self.kp, "> 0 (or ki > 0) for the pid profile")
+        return self
+
+    def build(self) -> Any:
+        """The :class:`limbsim.muscle.Stimulation` of this table (reads the CSV series)."""
+        from limbsim.muscle import Stimulation
+
+        times = values = None
+        if self.profile == "csv":
+            times, values = read_stimulus_csv(self.csv_path or "")
+        kw = self.model_dump(exclude={"profile", "csv_path"})
+        return Stimulation(self.profile, times_s=times, values=values, **kw)
+
+
+def read_stimulus_csv(path: str) -> tuple[Any, Any]:
+    """``time_s`` and ``stimulus`` columns of a CSV file, checked (increasing time, 0..1)."""
+    import numpy as np
+
+    field = "stimulation.csv_path"
+    try:
+        data = np.genfromtxt(path, delimiter=",", names=True)
+    except OSError as exc:
+        raise InputError(field, path, "a readable CSV file", str(exc)) from None
+    names = data.dtype.names or ()
+    if "time_s" not in names or "stimulus" not in names:
+        raise InputError(field, path, "a CSV with columns time_s and stimulus",
+                         f"its columns are {', '.join(names) or 'none'}")
+    t, s = np.atleast_1d(data["time_s"]), np.atleast_1d(data["stimulus"])
+    if t.size < 2 or not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
+        raise InputError(f"{path}: time_s", "not increasing", "at least 2 increasing finite times")
+    if not np.all(np.isfinite(s)) or s.min() < 0.0 or s.max() > 1.0:
+        raise InputError(f"{path}: stimulus", f"{s.min():g} to {s.max():g}", "values in 0..1")
+    return t, s
+
+
 class SimulationConfig(_Table):
     """``[simulation]``: integration and stopping."""
 
@@ -354,6 +490,10 @@ class Scenario(_Table):
                                             description="Moments per joint.")
     coupled_passive: CoupledPassiveConfig | None = _field(None, allowed="a table",
                                                           description="Coupled passive model.")
+    muscle: MuscleConfig | None = _field(None, allowed="a table",
+                                         description="Stimulated Hill-type muscle.")
+    stimulation: StimulationConfig | None = _field(None, allowed="a table",
+                                                   description="Stimulus profile of the muscle.")
     simulation: SimulationConfig = Field(default_factory=SimulationConfig)
 
     # -- validation across tables ----------------------------------------------------------
@@ -411,6 +551,12 @@ class Scenario(_Table):
                 raise _Invalid(f"{where}.phi1_deg", p.phi1_deg,
                                f"less than phi2_deg = {p.phi2_deg:g} deg (the lower limit must lie "
                                "below the upper limit)")
+        if self.muscle is not None and self.muscle.joint not in self.joint_names:
+            raise _Invalid("muscle.joint", self.muscle.joint,
+                           f"a joint of the {self.model} model: {', '.join(self.joint_names)}")
+        if self.stimulation is not None and self.muscle is None:
+            raise _Invalid("stimulation", "a table", "a [muscle] table to stimulate",
+                           "add [muscle] (defaults: the course's quadriceps) or remove [stimulation]")
         coupled = self.coupled_model
         if coupled != "none" and self.model not in ("leg", "knee"):
             raise _Invalid("coupled_passive.model", coupled,

@@ -197,5 +197,8 @@ def run(scenario: Any, overrides: Sequence[str] = (), *, raise_on_divergence: bo
                     save_every=sim.save_every,
                     settle_velocity_deg_s=sim.settle_velocity_deg_s if sim.settle else None,
                     settle_time_s=sim.settle_time_s, energy_check=sim.energy_check,
-                    rtol=sim.rtol, atol=sim.atol, scenario=sc,
+                    rtol=sim.rtol, atol=sim.atol,
+                    muscle=sc.muscle.build() if sc.muscle is not None else None,
+                    stimulation=sc.stimulation.build() if sc.stimulation is not None else None,
+                    scenario=sc,
                     raise_on_divergence=raise_on_divergence)

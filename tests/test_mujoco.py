@@ -1,0 +1,272 @@
+"""limbsim against MuJoCo: the exported MJCF has the same inertia, mass matrix, bias forces and
+5 s trajectories (RK4, dt 1e-4) as limbsim's closed-form chain, in clinical joint angles."""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from limbsim.errors import InputError
+from limbsim.export.mjcf import (
+    LONG_AXIS_INERTIA_RATIO,
+    NUMERIC_PREFIX,
+    chain_to_mjcf,
+    installed_passive_callback,
+    mujoco_passive_callback,
+)
+from limbsim.model import Chain, build_chain
+from limbsim.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
+from limbsim.simulate import simulate
+from limbsim.subject import Subject
+
+mujoco = pytest.importorskip("mujoco")
+
+SUBJECT = Subject(70, 1.72)
+DT = 1e-4
+DURATION = 5.0
+#: Agreement required between the two RK4 trajectories, rad.
+TRAJECTORY_TOL_RAD = 1e-8
+
+ARM_START = {"shoulder": 35.0, "elbow": -15.0, "wrist": -10.0}
+LEG_START = {"hip": 40.0, "knee": 30.0, "ankle": 10.0}
+KNEE_START = {"knee": 0.0}
+
+
+def damping(**c: float) -> dict[str, SimpleNamespace]:
+    """Viscous-only passive parameters (no exponential terms) per joint."""
+    return {j: SimpleNamespace(c=v, k1=0.0, k2=0.0, k3=0.0, k4=0.0, phi1_deg=-1.0, phi2_deg=1.0,
+                               exponent_unit="rad") for j, v in c.items()}
+
+
+CHAINS = [("arm", "course"), ("leg", "course"), ("leg", "winter"), ("knee", "course"),
+          ("knee", "winter")]
+
+
+def chain_of(kind: str, table: str) -> Chain:
+    return build_chain(kind, SUBJECT, table, 9.81)
+
+
+def load(chain: Chain, passive=None):
+    model = mujoco.MjModel.from_xml_string(chain_to_mjcf(chain, passive=passive, timestep=DT))
+    return model, mujoco.MjData(model)
+
+
+def full_mass_matrix(model, data) -> np.ndarray:
+    """Dense joint-space inertia matrix (mj_fullM changed its signature in MuJoCo 3.x)."""
+    out = np.zeros((model.nv, model.nv))
+    try:
+        mujoco.mj_fullM(model, data, out)
+    except TypeError:
+        mujoco.mj_fullM(model, out, data.qM)
+    return out
+
+
+def random_states(chain: Chain, count: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    rng = np.random.default_rng(seed)
+    return [(rng.uniform(-math.pi, math.pi, chain.n), rng.uniform(-5.0, 5.0, chain.n))
+            for _ in range(count)]
+
+
+@pytest.mark.parametrize(("kind", "table"), CHAINS)
+def test_model_structure_matches_chain(kind, table):
+    """Names, masses, COMs, flexion inertias, hinge axes, damping, no extras (limits, armature,
+    friction, contacts, geom mass)."""
+    chain = chain_of(kind, table)
+    model, _ = load(chain, damping(**{j: 0.1 * (i + 1) for i, j in enumerate(chain.joints)}))
+    assert model.nq == model.nv == chain.n
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    assert model.opt.timestep == DT
+    np.testing.assert_array_equal(model.opt.gravity, [0.0, 0.0, -9.81])
+    for i, (seg, joint) in enumerate(zip(chain.segments, chain.joints, strict=True)):
+        body = model.body(seg.name)
+        jnt = model.joint(joint)
+        assert int(jnt.qposadr[0]) == i and int(jnt.dofadr[0]) == i
+        assert int(jnt.bodyid[0]) == int(body.id)
+        assert jnt.type[0] == mujoco.mjtJoint.mjJNT_HINGE
+        np.testing.assert_array_equal(jnt.axis, [0.0, -chain.sigma[i], 0.0])
+        assert body.mass[0] == pytest.approx(seg.mass_kg, rel=1e-15)
+        np.testing.assert_allclose(body.ipos, [seg.com_offset_m, 0.0, -seg.com_m], rtol=0,
+                                   atol=1e-16)
+        np.testing.assert_allclose(body.inertia, [seg.inertia_kg_m2, seg.inertia_kg_m2,
+                                                  LONG_AXIS_INERTIA_RATIO * seg.inertia_kg_m2],
+                                   rtol=1e-15)
+        np.testing.assert_allclose(body.iquat, [1.0, 0.0, 0.0, 0.0], atol=1e-16)
+        assert model.dof_damping[i] == pytest.approx(0.1 * (i + 1), rel=1e-15)
+    assert not model.jnt_limited.any()
+    assert not model.dof_armature.any() and not model.dof_frictionloss.any()
+    assert not model.jnt_stiffness.any()
+    assert not model.geom_contype.any() and not model.geom_conaffinity.any()
+    # inertiafromgeom="false": the bodies' inertia is the <inertial> alone
+    assert model.body_mass.sum() == pytest.approx(sum(s.mass_kg for s in chain.segments),
+                                                  rel=1e-15)
+
+
+@pytest.mark.parametrize(("kind", "table"), CHAINS)
+def test_com_positions_and_qpos_convention(kind, table):
+    """MuJoCo's COM positions (x, z) equal chain.com_positions(theta(q)) for qpos = q: the base
+    orientation, the hinge signs and the off-axis foot COM are right."""
+    chain = chain_of(kind, table)
+    model, data = load(chain)
+    for q, _ in random_states(chain, 20, seed=1):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        got = np.array([data.xipos[model.body(s.name).id][[0, 2]] for s in chain.segments])
+        np.testing.assert_allclose(got, chain.com_positions(chain.segment_angles(q)), rtol=0,
+                                   atol=1e-15)
+        np.testing.assert_allclose(data.xipos[[model.body(s.name).id for s in chain.segments], 1],
+                                   0.0, atol=0)
+
+
+def test_seated_knee_zero_is_horizontal_and_half_pi_hangs():
+    """Seated knee: qpos 0 points the shank anterior, qpos pi/2 hangs it straight down."""
+    chain = chain_of("knee", "winter")
+    model, data = load(chain)
+    seg = chain.segments[0]
+    body = model.body(seg.name).id
+    for q, expected in ((0.0, [seg.com_m, -seg.com_offset_m]),
+                        (math.pi / 2, [seg.com_offset_m, -seg.com_m])):
+        data.qpos[0] = q
+        mujoco.mj_kinematics(model, data)
+        np.testing.assert_allclose(data.xipos[body][[0, 2]], expected, atol=1e-15)
+
+
+@pytest.mark.parametrize(("kind", "table"), CHAINS)
+def test_mass_matrix_in_joint_coordinates(kind, table):
+    """mj_fullM equals J^-T M(theta) J^-1 (J = dq/dtheta) to 1e-12 relative."""
+    chain = chain_of(kind, table)
+    model, data = load(chain)
+    Jinv = np.linalg.inv(chain.joint_jacobian())
+    for q, _ in random_states(chain, 20, seed=2):
+        data.qpos[:] = q
+        mujoco.mj_forward(model, data)
+        expected = Jinv.T @ chain.mass_matrix(chain.segment_angles(q)) @ Jinv
+        got = full_mass_matrix(model, data)
+        assert np.abs(got - expected).max() <= 1e-12 * np.abs(expected).max(), (got, expected)
+
+
+@pytest.mark.parametrize(("kind", "table"), CHAINS)
+def test_bias_forces_in_joint_coordinates(kind, table):
+    """qfrc_bias (Coriolis, centrifugal, gravity) equals J^-T (V + G) to 1e-12 relative."""
+    chain = chain_of(kind, table)
+    model, data = load(chain)
+    Jinv = np.linalg.inv(chain.joint_jacobian())
+    for q, qd in random_states(chain, 20, seed=3):
+        data.qpos[:] = q
+        data.qvel[:] = qd
+        mujoco.mj_forward(model, data)
+        V, G = chain.bias(chain.segment_angles(q), Jinv @ qd)
+        expected = Jinv.T @ (V + G)
+        scale = np.abs(Jinv.T @ V).max() + np.abs(Jinv.T @ G).max()
+        assert np.abs(data.qfrc_bias - expected).max() <= 1e-12 * scale, (data.qfrc_bias, expected)
+
+
+def limbsim_trajectory(chain: Chain, start: dict[str, float], passive) -> np.ndarray:
+    res = simulate(chain, initial_deg=start, passive=passive, solver="rk4", dt=DT,
+                   duration=DURATION)
+    assert res.status == "completed"
+    return np.radians(np.column_stack([res[f"{j}_deg"] for j in chain.joints]))
+
+
+def mujoco_trajectory(chain: Chain, start: dict[str, float], passive, elastic: bool
+                      ) -> np.ndarray:
+    """qpos after every RK4 step from rest at ``start``; the elastic passive moment (if asked)
+    through mjcb_passive, which MuJoCo evaluates at every RK4 stage."""
+    model, data = load(chain, passive)
+    data.qpos[:] = np.radians([start.get(j, 0.0) for j in chain.joints])
+    nsteps = int(round(DURATION / DT))
+    out = np.empty((nsteps + 1, chain.n))
+    out[0] = data.qpos
+    callback = mujoco_passive_callback(chain, passive) if elastic else None
+    with installed_passive_callback(callback):
+        for k in range(nsteps):
+            mujoco.mj_step(model, data)
+            out[k + 1] = data.qpos
+    return out
+
+
+TRAJECTORIES = {
+    "arm-course": ("arm", "course", ARM_START, damping(shoulder=0.2, elbow=0.3, wrist=0.1)),
+    "leg-course": ("leg", "course", LEG_START, damping(hip=1.09, knee=1.0, ankle=0.943)),
+    "knee-course": ("knee", "course", KNEE_START, damping(knee=1.0)),
+    "knee-winter": ("knee", "winter", KNEE_START, damping(knee=1.0)),
+}
+
+
+@pytest.mark.parametrize("case", list(TRAJECTORIES))
+def test_damped_swing_matches_mujoco_rk4(case):
+    """5 s damped swings from rest: max |q_limbsim - q_mujoco| <= 1e-8 rad over every step."""
+    kind, table, start, passive = TRAJECTORIES[case]
+    chain = chain_of(kind, table)
+    ours = limbsim_trajectory(chain, start, passive)
+    theirs = mujoco_trajectory(chain, start, passive, elastic=False)
+    assert ours.shape == theirs.shape
+    assert np.ptp(ours, axis=0).min() > 0.1  # every joint actually moved
+    assert np.abs(ours - theirs).max() <= TRAJECTORY_TOL_RAD
+
+
+ELASTIC = {
+    # published set, exponents per rad, both limits of each joint
+    "leg-course-davy-audu-1987": ("leg", "course", LEG_START, DAVY_AUDU_1987),
+    # the course's arm program, exponents per degree (converted by both sides)
+    "arm-course-passive-normal": ("arm", "course", ARM_START, COURSE_ARM_PASSIVE_NORMAL),
+}
+
+
+@pytest.mark.skipif(not hasattr(mujoco, "set_mjcb_passive"),
+                    reason="this MuJoCo binding cannot install an mjcb_passive callback")
+@pytest.mark.parametrize("case", list(ELASTIC))
+def test_exponential_passive_moment_via_mjcb_passive(case):
+    """With the double-exponential elastic moment applied through mjcb_passive, the 5 s RK4
+    trajectories agree to 1e-8 rad."""
+    kind, table, start, passive = ELASTIC[case]
+    chain = chain_of(kind, table)
+    ours = limbsim_trajectory(chain, start, passive)
+    theirs = mujoco_trajectory(chain, start, passive, elastic=True)
+    assert np.abs(ours - theirs).max() <= TRAJECTORY_TOL_RAD
+    assert mujoco.get_mjcb_passive() is None  # the global callback was restored
+
+
+def test_passive_callback_moment_equals_passive_params():
+    """The callback's moments are PassiveParams.moment without damping, also for degree
+    exponents, and it adds them to qfrc_passive at the joints' dofs."""
+    chain = chain_of("arm", "course")
+    callback = mujoco_passive_callback(chain, COURSE_ARM_PASSIVE_NORMAL)
+    q = np.radians([-25.0, 140.0, -3.0])
+    expected = [COURSE_ARM_PASSIVE_NORMAL[j].moment(q[i]) for i, j in enumerate(chain.joints)]
+    np.testing.assert_allclose(callback.moments(q), expected, rtol=1e-13)
+    model, data = load(chain, COURSE_ARM_PASSIVE_NORMAL)
+    data.qpos[:] = q
+    data.qfrc_passive[:] = 0.0
+    callback(model, data)
+    np.testing.assert_allclose(data.qfrc_passive, expected, rtol=1e-13)
+
+
+def test_mjcf_carries_elastic_parameters_and_damping():
+    """The elastic parameters are in a comment and a <numeric> per joint; c is the damping."""
+    chain = chain_of("leg", "course")
+    text = chain_to_mjcf(chain, passive=DAVY_AUDU_1987)
+    assert "mjcb_passive" in text
+    root = ET.fromstring(text)
+    model = mujoco.MjModel.from_xml_string(text)
+    for i, joint in enumerate(chain.joints):
+        p = DAVY_AUDU_1987[joint]
+        data = model.numeric(f"{NUMERIC_PREFIX}{joint}").data
+        np.testing.assert_allclose(data, [p.k1, p.k2, p.k3, p.k4, p.phi1_rad, p.phi2_rad],
+                                   rtol=1e-15)
+        assert model.dof_damping[i] == p.c
+        element = root.find(f".//joint[@name='{joint}']")
+        assert element is not None and element.get("damping") == repr(p.c)
+    assert chain_to_mjcf(chain).find("<custom") == -1
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [({"timestep": 0.0}, "timestep"),
+                                               ({"timestep": math.nan}, "timestep"),
+                                               ({"integrator": "rk4"}, "integrator")])
+def test_bad_options_are_input_errors(kwargs, field):
+    with pytest.raises(InputError) as err:
+        chain_to_mjcf(chain_of("arm", "course"), **kwargs)
+    assert err.value.field == field
