@@ -22,7 +22,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from limbsim.errors import InputError, LimbsimError
 
@@ -170,6 +170,134 @@ def _check_line(check: dict[str, float]) -> str:
 
 
 # --------------------------------------------------------------------------------------------
+# limbsim scenarios, run, demo, plot
+# --------------------------------------------------------------------------------------------
+def _add_scenarios_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("name", nargs="?", metavar="NAME",
+                   help="print this built-in scenario's TOML (to copy and edit) instead of the list")
+
+
+def _run_scenarios(args: argparse.Namespace) -> int:
+    """``limbsim scenarios [NAME]``: list the built-ins, or print one as TOML."""
+    from limbsim.scenario import builtin_scenarios, builtin_toml
+
+    if args.name:
+        sys.stdout.write(builtin_toml(args.name))
+        return 0
+    listing = builtin_scenarios()
+    width = max(len(n) for n in listing)
+    for name, description in listing.items():
+        print(f"{name:<{width}}  {description}")
+    return 0
+
+
+def _formats(text: str) -> tuple[str, ...]:
+    allowed = ("csv", "sto", "png", "svg", "pdf")
+    items = tuple(f.strip().lower() for f in text.split(",") if f.strip())
+    for f in items:
+        if f not in allowed:
+            raise InputError("--format", f, ", ".join(allowed) + " (comma separated)")
+    return items
+
+
+def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", metavar="SCENARIO",
+                   help="a built-in scenario name (see 'limbsim scenarios') or a TOML file")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output directory (created): trajectory.csv, summary.json, figures")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. --set simulation.dt_s=0.0005 "
+                        "--set joints.knee.passive.c=2 (repeatable)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures (faster)")
+    p.add_argument("--format", default="csv,png", metavar="LIST",
+                   help="outputs among csv, sto (OpenSim storage), png, svg, pdf "
+                        "(default: csv,png; trajectory.csv is always written)")
+    p.add_argument("--animate", nargs="?", const="gif", choices=("gif", "mp4"), default=None,
+                   help="also write an animation of the moving limb (gif default; mp4 needs ffmpeg)")
+    p.add_argument("--fps", type=int, default=30, metavar="N",
+                   help="animation frames per second (default 30; real time)")
+
+
+def _run_run(args: argparse.Namespace) -> int:
+    """``limbsim run``: simulate a scenario and write its outputs; a diverged run is written too."""
+    from limbsim.outputs import write_run
+    from limbsim.simulate import run
+
+    formats = _formats(args.format)
+    if not 1 <= args.fps <= 240:
+        raise InputError("--fps", args.fps, "1 to 240")
+    result = run(args.scenario, args.overrides, raise_on_divergence=False)
+    files = write_run(result, args.out, figures=not args.no_figures, formats=formats,
+                      animate=args.animate, fps=args.fps)
+    _print_run(result, files)
+    if not result.ok:
+        print(f"{PROG}: error: {result.message}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _print_run(result: Any, files: Sequence[Any]) -> None:
+    stats = result.stats
+    print(f"{result.status}: {stats['steps']} steps of {stats['integrator']} "
+          f"(dt {stats['dt_s']:g} s) in {stats['wall_time_s'] * 1e3:.1f} ms")
+    final = result.final_state()
+    print("final state: " + ", ".join(f"{k} {v:.3f}" for k, v in final.items()))
+    if result.settle_time_s is not None:
+        print(f"settled at t = {result.settle_time_s:.3f} s")
+    pend = result.extra.get("pendulum")
+    if isinstance(pend, dict) and "relaxation_index" in pend:
+        print(f"pendulum: first flexion peak {pend.get('first_flexion_peak_deg', float('nan')):.1f} deg, "
+              f"relaxation index {pend['relaxation_index']:.2f}")
+    for f in files:
+        print(f"wrote {f}")
+
+
+def _add_demo_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="out/demo", metavar="DIR",
+                   help="output directory (default out/demo); one folder per scenario")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+
+
+#: The demo: the seeds' two experiments on the seated knee.
+DEMO_SCENARIOS = ("knee-extension", "knee-pendulum")
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    """``limbsim demo``: the active knee extension and the pendulum test, with their outputs."""
+    from pathlib import Path
+
+    from limbsim.outputs import write_run
+    from limbsim.simulate import run
+
+    code = 0
+    for name in DEMO_SCENARIOS:
+        print(f"== {name}")
+        result = run(name, raise_on_divergence=False)
+        files = write_run(result, Path(args.out) / name, figures=not args.no_figures)
+        _print_run(result, files)
+        if not result.ok:
+            print(f"{PROG}: error: {name}: {result.message}", file=sys.stderr)
+            code = 1
+    print(f"outputs in {args.out}/: trajectory.csv (time series), summary.json (status, metrics), "
+          "*.png (figures)")
+    return code
+
+
+def _add_plot_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("path", metavar="DIR_OR_CSV",
+                   help="a run directory (with trajectory.csv) or a trajectory CSV file")
+
+
+def _run_plot(args: argparse.Namespace) -> int:
+    """``limbsim plot``: re-draw a saved run's figures without simulating."""
+    from limbsim.figures import plot_saved_run
+
+    for f in plot_saved_run(args.path):
+        print(f"wrote {f}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
 # Registry and entry point
 # --------------------------------------------------------------------------------------------
 COMMANDS: tuple[Command, ...] = (
@@ -183,6 +311,41 @@ COMMANDS: tuple[Command, ...] = (
                      "numbers (SI units, angles in rad)."),
         add_arguments=_add_model_arguments,
         run=_run_model,
+    ),
+    Command(
+        name="scenarios",
+        help="list the built-in scenarios, or print one as TOML",
+        description=("Without NAME, list the built-in scenarios with a one-line description; "
+                     "with NAME, print its TOML (the same format 'limbsim run FILE' reads)."),
+        add_arguments=_add_scenarios_arguments,
+        run=_run_scenarios,
+    ),
+    Command(
+        name="run",
+        help="simulate a scenario and write trajectory.csv, summary.json and figures",
+        description=("Run a built-in scenario or a TOML file. DIR gets trajectory.csv (time_s, "
+                     "<joint>_deg, <joint>_vel_deg_s, then every torque, muscle and energy "
+                     "signal with its unit in its name), summary.json (the scenario as run, "
+                     "status, solver statistics, final state, energy account, pendulum metrics) "
+                     "and the figures. A run that diverges is written up to where it stopped "
+                     "and exits with 1."),
+        add_arguments=_add_run_arguments,
+        run=_run_run,
+    ),
+    Command(
+        name="demo",
+        help="the main job: a knee extension (FES) and a pendulum test, with outputs",
+        description=("Run the knee-extension and knee-pendulum scenarios and write their CSV, "
+                     "summary and figures under DIR/<scenario>/."),
+        add_arguments=_add_demo_arguments,
+        run=_run_demo,
+    ),
+    Command(
+        name="plot",
+        help="re-draw the figures of a saved run without simulating",
+        description="Read DIR/trajectory.csv (and summary.json) or a CSV file and draw its figures.",
+        add_arguments=_add_plot_arguments,
+        run=_run_plot,
     ),
 )
 

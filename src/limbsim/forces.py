@@ -34,8 +34,11 @@ def passive_elastic(k1, k2, k3, k4, phi1, phi2, q):  # type: ignore[no-untyped-d
         tau_e = k1 exp(-k2 (q - phi1)) - k3 exp(-k4 (phi2 - q))
 
     The first term resists extension below phi1, the second flexion above phi2 (restoring form;
-    the course's printed ``+k3 exp(k4 (q - phi2))`` pushes past the limit, see DESIGN.md)."""
-    return k1 * np.exp(-k2 * (q - phi1)) - k3 * np.exp(-k4 * (phi2 - q))
+    the course's printed ``+k3 exp(k4 (q - phi2))`` pushes past the limit, see DESIGN.md). A term
+    with zero amplitude is zero (not 0 * exp(...), which overflows to NaN far past its limit)."""
+    lower = k1 * np.exp(-k2 * (q - phi1)) if k1 != 0.0 else 0.0
+    upper = k3 * np.exp(-k4 * (phi2 - q)) if k3 != 0.0 else 0.0
+    return lower - upper
 
 
 @njit(cache=True, inline="always")
@@ -46,11 +49,15 @@ def passive_elastic_energy(k1, k2, k3, k4, phi1, phi2, q):  # type: ignore[no-un
 
     With k2 = 0 (or k4 = 0) the term is a constant moment and its potential is linear in q."""
     u = 0.0
-    if k2 > 0.0:
+    if k1 == 0.0:
+        pass
+    elif k2 > 0.0:
         u += k1 / k2 * np.exp(-k2 * (q - phi1))
     else:
         u -= k1 * (q - phi1)
-    if k4 > 0.0:
+    if k3 == 0.0:
+        pass
+    elif k4 > 0.0:
         u += k3 / k4 * np.exp(-k4 * (phi2 - q))
     else:
         u += k3 * (q - phi2)

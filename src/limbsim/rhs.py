@@ -76,17 +76,12 @@ def joint_state(km, x, n, ws):  # type: ignore[no-untyped-def]
         prevd = x[n + i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False)
 def muscle_term(t, x, km, ws, n, dx):  # type: ignore[no-untyped-def]
     """The stimulated muscle: its torque into ws[WS_MUSCLE], its state rates into dx, its
     signals into the MS_ rows; returns its power on the limb, W (see :mod:`limbsim.muscle`)."""
     mp, st = km[10], km[11]
     m = 2 * n
-    if mp[muscle.M_ON] == 0.0:
-        dx[m] = 0.0
-        dx[m + 1] = 0.0
-        dx[m + 2] = 0.0
-        return 0.0
     j = int(mp[muscle.M_JOINT])
     q = ws[WS_Q, j]
     qd = ws[WS_QD, j]
@@ -130,7 +125,7 @@ def muscle_term(t, x, km, ws, n, dx):  # type: ignore[no-untyped-def]
     return tau * qd
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
 def rhs(t, x, km, ws, Mw, dx):  # type: ignore[no-untyped-def]
     """Fill ``dx`` = f(t, x) (and the terms rows of ``ws``). False if M is not positive definite."""
     A, B, Gs, Gk, sigma = km[0], km[1], km[2], km[3], km[4]
@@ -177,7 +172,13 @@ def rhs(t, x, km, ws, Mw, dx):  # type: ignore[no-untyped-def]
         ws[WS_MUSCLE, j] = 0.0
 
     # muscle driven by electrical stimulation
-    p_muscle = muscle_term(t, x, km, ws, n, dx)
+    p_muscle = 0.0
+    if km[10][muscle.M_ON] != 0.0:
+        p_muscle = muscle_term(t, x, km, ws, n, dx)
+    else:
+        dx[2 * n] = 0.0
+        dx[2 * n + 1] = 0.0
+        dx[2 * n + 2] = 0.0
 
     # coupled passive elastic moments (Riener & Edrich 1999), degrees as published
     p_coupled = 0.0

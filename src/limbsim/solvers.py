@@ -57,24 +57,32 @@ class Integration:
     wall_time_s: float
 
 
-@njit(cache=True)
-def _step_rk4(t, x, dt, km, ws, Mw, k1, k2, k3, k4, xt, xn):  # type: ignore[no-untyped-def]
-    ok = rhs_mod.rhs(t, x, km, ws, Mw, k1)
-    for i in range(x.shape[0]):
-        xt[i] = x[i] + 0.5 * dt * k1[i]
-    ok &= rhs_mod.rhs(t + 0.5 * dt, xt, km, ws, Mw, k2)
-    for i in range(x.shape[0]):
-        xt[i] = x[i] + 0.5 * dt * k2[i]
-    ok &= rhs_mod.rhs(t + 0.5 * dt, xt, km, ws, Mw, k3)
-    for i in range(x.shape[0]):
-        xt[i] = x[i] + dt * k3[i]
-    ok &= rhs_mod.rhs(t + dt, xt, km, ws, Mw, k4)
-    for i in range(x.shape[0]):
-        xn[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+#: The classical Runge-Kutta method as data: stage times c, stage weights a (each stage uses the
+#: previous stage's slope only, so its Butcher matrix is the diagonal below it) and weights b.
+RK4_C = np.array([0.0, 0.5, 0.5, 1.0])
+RK4_A = np.array([0.0, 0.5, 0.5, 1.0])
+RK4_B = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
+
+
+@njit(cache=True, _nrt=False)
+def _step_rk4(t, x, dt, km, ws, Mw, K, xt, xn):  # type: ignore[no-untyped-def]
+    """One RK4 step from (t, x) into xn; K (4, nx) receives the stage slopes."""
+    nx = x.shape[0]
+    ok = True
+    for stage in range(4):
+        a = RK4_A[stage] * dt
+        for i in range(nx):
+            xt[i] = x[i] + a * K[stage - 1, i] if stage > 0 else x[i]
+        ok &= rhs_mod.rhs(t + RK4_C[stage] * dt, xt, km, ws, Mw, K[stage])
+    for i in range(nx):
+        acc = 0.0
+        for stage in range(4):
+            acc += RK4_B[stage] * K[stage, i]
+        xn[i] = x[i] + dt * acc
     return ok
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _step_semi_implicit_euler(t, x, dt, km, ws, Mw, k1, xn):  # type: ignore[no-untyped-def]
     n = km[2].shape[0]
     ok = rhs_mod.rhs(t, x, km, ws, Mw, k1)
@@ -86,22 +94,21 @@ def _step_semi_implicit_euler(t, x, dt, km, ws, Mw, k1, xn):  # type: ignore[no-
     return ok
 
 
-@njit(cache=True)
-def integrate_fixed(method, km, x0, t0, dt, nsteps, save_every, settle_vel, settle_steps,
-                    energy_tol, out):  # type: ignore[no-untyped-def]
+@njit(cache=True, _nrt=False)
+def integrate_fixed(method, km, x, t0, dt, nsteps, save_every, settle_vel, settle_steps,
+                    energy_tol, out, ws, Mw, stages):  # type: ignore[no-untyped-def]
     """Advance ``x0`` by ``nsteps`` fixed steps, saving every ``save_every``-th state in ``out``.
 
     method 0 = RK4, 1 = semi-implicit Euler. ``settle_steps`` > 0 ends the run once every joint
     speed has stayed below ``settle_vel`` (rad/s) for that many steps. Returns (status, number of
     saved rows, steps taken, step where the settled window began or -1). The last state reached
     is always saved."""
-    nx = x0.shape[0]
+    nx = x.shape[0]
     n = km[2].shape[0]
-    ws, Mw = np.zeros((WS_ROWS, n)), np.zeros((n, n))
-    k1, k2, k3, k4 = np.empty(nx), np.empty(nx), np.empty(nx), np.empty(nx)
-    xt, x, xn = np.empty(nx), x0.copy(), np.empty(nx)
+    K, xt, xn = stages[:4], stages[4], stages[5]
     e0 = rhs_mod.energy_balance(km, x, ws)
-    out[0, :] = x
+    for i in range(nx):
+        out[0, i] = x[i]
     nsaved = 1
     quiet = 0
     status = OK
@@ -110,9 +117,9 @@ def integrate_fixed(method, km, x0, t0, dt, nsteps, save_every, settle_vel, sett
     while k < nsteps:
         t = t0 + k * dt
         if method == 0:
-            ok = _step_rk4(t, x, dt, km, ws, Mw, k1, k2, k3, k4, xt, xn)
+            ok = _step_rk4(t, x, dt, km, ws, Mw, K, xt, xn)
         else:
-            ok = _step_semi_implicit_euler(t, x, dt, km, ws, Mw, k1, xn)
+            ok = _step_semi_implicit_euler(t, x, dt, km, ws, Mw, K[0], xn)
         if not ok:
             # M(theta) is positive definite for any finite state of a chain with positive
             # masses; losing it numerically means the state has already run away
@@ -126,10 +133,12 @@ def integrate_fixed(method, km, x0, t0, dt, nsteps, save_every, settle_vel, sett
         if not finite:
             status = NONFINITE
             break
-        x[:] = xn
+        for i in range(nx):
+            x[i] = xn[i]
         k += 1
         if k % save_every == 0:
-            out[nsaved, :] = x
+            for i in range(nx):
+                out[nsaved, i] = x[i]
             nsaved += 1
         if k % ENERGY_CHECK_EVERY == 0 and rhs_mod.energy_balance(km, x, ws) - e0 > energy_tol:
             status = ENERGY_GROWTH
@@ -147,7 +156,8 @@ def integrate_fixed(method, km, x0, t0, dt, nsteps, save_every, settle_vel, sett
                 break
     if k % save_every != 0 or status != OK:
         if k % save_every != 0:
-            out[nsaved, :] = x
+            for i in range(nx):
+                out[nsaved, i] = x[i]
             nsaved += 1
     return status, nsaved, k, settle_start
 
@@ -197,9 +207,12 @@ def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, dura
     if solver in FIXED_STEP:
         out = np.empty((nsteps // save_every + 2, x0.shape[0]))
         settle_steps = int(round(settle_time / dt)) if settle_velocity is not None else 0
+        n = km[2].shape[0]
+        ws, Mw = rhs_mod.workspace(n)
+        stages = np.empty((6, x0.shape[0]))
         status, nsaved, k, settle_start = integrate_fixed(
-            FIXED_STEP.index(solver), km, np.ascontiguousarray(x0, float), t0, dt, nsteps,
-            save_every, settle_velocity or 0.0, settle_steps, tol, out)
+            FIXED_STEP.index(solver), km, np.array(x0, dtype=float), t0, dt, nsteps,
+            save_every, settle_velocity or 0.0, settle_steps, tol, out, ws, Mw, stages)
         steps = np.arange(nsaved) * save_every
         steps[-1] = min(steps[-1], k)
         t = t0 + steps * dt

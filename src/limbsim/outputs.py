@@ -1,0 +1,68 @@
+"""What a run leaves on disk: trajectory, summary, analysis and figures, in one place.
+
+    DIR/trajectory.csv   time_s, <joint>_deg, <joint>_vel_deg_s, then every signal (units in names)
+    DIR/summary.json     the scenario as run, status, solver statistics, final state, energy
+                         account, settle time, pendulum metrics (passive knee runs)
+    DIR/*.png            the figures (skipped with figures=False)
+    DIR/animation.gif    on request
+
+The CLI, the demo, the GUI and sweeps all write through :func:`write_run`, so a diverged run is
+written exactly like a finished one (its summary says where it stopped).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from limbsim.result import Result
+
+
+def is_pendulum_run(result: Result) -> bool:
+    """A seated-knee run without a muscle: the pendulum test, whose metrics are computed."""
+    return result.joints == ("knee",) and "activation_a" not in result.columns
+
+
+def analyse(result: Result) -> None:
+    """Add the pendulum metrics of a passive knee run to ``result.extra['pendulum']``."""
+    if not is_pendulum_run(result) or result.t.shape[0] < 10:
+        return
+    from limbsim.analysis import pendulum_metrics
+    from limbsim.errors import InputError
+
+    try:
+        metrics = pendulum_metrics(result.t, result["knee_deg"])
+    except InputError as exc:  # e.g. a run too short to swing: say so, keep everything else
+        result.extra["pendulum"] = {"error": str(exc)}
+        return
+    result.extra["pendulum"] = metrics.to_dict()
+    result.extra["_pendulum_metrics"] = metrics
+
+
+def write_run(result: Result, out_dir: str | Path, *, figures: bool = True,
+              formats: Sequence[str] = ("png",), animate: str | None = None, fps: int = 30
+              ) -> list[Path]:
+    """Write ``result`` into ``out_dir`` (created); returns the files written."""
+    out_dir = Path(out_dir)
+    analyse(result)
+    metrics = result.extra.pop("_pendulum_metrics", None)
+    result.write(out_dir)
+    written = [out_dir / "trajectory.csv", out_dir / "summary.json"]
+    if "sto" in formats:
+        from limbsim.export.storage import write_sto
+
+        written.append(write_sto(result, out_dir / "trajectory.sto"))
+    image_formats = [f for f in formats if f not in ("csv", "sto")]
+    model: dict[str, Any] = result.extra["model"]
+    if figures and image_formats:
+        from limbsim.figures import write_figures
+
+        written += write_figures(result.columns, out_dir, kind=model["kind"],
+                                 formats=tuple(image_formats), pendulum=metrics)
+    if animate:
+        from limbsim.animation import animate as make_animation
+
+        written.append(make_animation(result.columns, model, out_dir / f"animation.{animate}",
+                                      fmt=animate, fps=fps))
+    return written
