@@ -35,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from limbsim import dynamics, forces, muscle, trig
+from limbsim._jit import kernel
 
 #: Muscle states after the mechanical state, and integrated energy-account entries after those.
 N_MUSCLE = 3
@@ -76,7 +77,7 @@ def joint_state(km, x, n, ws):  # type: ignore[no-untyped-def]
         prevd = x[n + i]
 
 
-@njit(cache=True, _nrt=False)
+@kernel()
 def muscle_term(t, x, km, ws, n, dx):  # type: ignore[no-untyped-def]
     """The stimulated muscle: its torque into ws[WS_MUSCLE], its state rates into dx, its
     signals into the MS_ rows; returns its power on the limb, W (see :mod:`limbsim.muscle`)."""
@@ -125,7 +126,7 @@ def muscle_term(t, x, km, ws, n, dx):  # type: ignore[no-untyped-def]
     return tau * qd
 
 
-@njit(cache=True, _nrt=False, inline="always")
+@kernel(inline="always")
 def rhs(t, x, km, ws, Mw, dx):  # type: ignore[no-untyped-def]
     """Fill ``dx`` = f(t, x) (and the terms rows of ``ws``). False if M is not positive definite."""
     A, B, Gs, Gk, sigma = km[0], km[1], km[2], km[3], km[4]

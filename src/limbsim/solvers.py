@@ -22,10 +22,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from limbsim import rhs as rhs_mod
-from limbsim.rhs import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR, WS_QD, WS_ROWS
+from limbsim._jit import kernel
+from limbsim.rhs import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR, WS_QD
 
 FIXED_STEP = ("rk4", "semi-implicit-euler")
 ADAPTIVE = ("DOP853", "Radau", "LSODA")
@@ -64,7 +64,7 @@ RK4_A = np.array([0.0, 0.5, 0.5, 1.0])
 RK4_B = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
 
 
-@njit(cache=True, _nrt=False)
+@kernel()
 def _step_rk4(t, x, dt, km, ws, Mw, K, xt, xn):  # type: ignore[no-untyped-def]
     """One RK4 step from (t, x) into xn; K (4, nx) receives the stage slopes."""
     nx = x.shape[0]
@@ -82,7 +82,7 @@ def _step_rk4(t, x, dt, km, ws, Mw, K, xt, xn):  # type: ignore[no-untyped-def]
     return ok
 
 
-@njit(cache=True, _nrt=False)
+@kernel()
 def _step_semi_implicit_euler(t, x, dt, km, ws, Mw, k1, xn):  # type: ignore[no-untyped-def]
     n = km[2].shape[0]
     ok = rhs_mod.rhs(t, x, km, ws, Mw, k1)
@@ -94,7 +94,7 @@ def _step_semi_implicit_euler(t, x, dt, km, ws, Mw, k1, xn):  # type: ignore[no-
     return ok
 
 
-@njit(cache=True, _nrt=False)
+@kernel()
 def integrate_fixed(method, km, x, t0, dt, nsteps, save_every, settle_vel, settle_steps,
                     energy_tol, out, ws, Mw, stages):  # type: ignore[no-untyped-def]
     """Advance ``x0`` by ``nsteps`` fixed steps, saving every ``save_every``-th state in ``out``.
