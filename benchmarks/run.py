@@ -39,7 +39,7 @@ def _arm():
 
 def bench_limbsim() -> dict[str, float]:
     from limbsim import solvers
-    from limbsim.simulate import coupled_rows, initial_state, kernel_model, passive_rows
+    from limbsim.simulation import coupled_rows, initial_state, kernel_model, passive_rows
 
     chain = _arm()
     t0 = time.perf_counter()

@@ -321,7 +321,7 @@ def test_simulated_pendulum_matches_small_angle_theory(tmp_path):
     with viscous damping c = 2 zeta sqrt(D m g d) only, written by Result.write_csv and read back,
     has period T0 / sqrt(1 - zeta^2) and damping ratio zeta (amplitude 4 deg: the nonlinear
     period correction theta0^2/16 is 3e-4)."""
-    from limbsim.simulate import simulate
+    from limbsim.simulation import simulate
 
     chain = build_chain("knee", SUBJECT_160_60, "winter", G)
     zeta = 0.05

@@ -20,7 +20,7 @@ from limbsim.export.mjcf import (
 )
 from limbsim.model import Chain, build_chain
 from limbsim.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
-from limbsim.simulate import simulate
+from limbsim.simulation import simulate
 from limbsim.subject import Subject
 
 mujoco = pytest.importorskip("mujoco")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from pathlib import Path
@@ -36,7 +37,8 @@ from limbsim.scenario import (
 from limbsim.subject import Subject
 
 BUILTINS = ("arm-active-1", "arm-active-2", "arm-active-3", "arm-passive-normal",
-            "arm-passive-overdamped", "arm-passive-underdamped", "knee-extension", "knee-pendulum",
+            "arm-passive-overdamped", "arm-passive-underdamped", "knee-extension",
+            "knee-extension-course", "knee-hold", "knee-pendulum", "knee-spherical-swing",
             "leg-passive")
 
 MINIMAL_KNEE = """
@@ -77,7 +79,8 @@ def test_builtin_loads_and_is_documented(name: str) -> None:
     assert sc.subject.segments in anthropometry.TABLES
     passive = resolved_passive(sc)
     assert set(passive) == set(sc.joint_names)
-    assert all(p is not None for p in passive.values())
+    if sc.model != "knee-spherical":  # the two-angle knee has gravity only
+        assert all(p is not None for p in passive.values())
     # the initial state is complete, in joint order
     assert list(sc.initial) == ([f"{j}_deg" for j in sc.joint_names]
                                 + [f"{j}_vel_deg_s" for j in sc.joint_names])
@@ -107,7 +110,9 @@ def test_builtin_choices() -> None:
     assert resolved_passive(leg) == PASSIVE_SETS["course-table-1.1"]
     knee = load_scenario("knee-pendulum")
     assert knee.model == "knee" and knee.initial == {"knee_deg": 0.0, "knee_vel_deg_s": 0.0}
-    assert resolved_passive(knee)["knee"] == PASSIVE_SETS["davy-audu-1987"]["knee"]
+    # Davy & Audu's limits with a healthy damping (see the file's header)
+    assert resolved_passive(knee)["knee"] == dataclasses.replace(
+        PASSIVE_SETS["davy-audu-1987"]["knee"], c=0.4)
     assert not knee.simulation.settle and knee.coupled_model == "none"
 
 
@@ -115,6 +120,9 @@ def test_model_joints_match_the_chains() -> None:
     from limbsim import model
 
     for kind, joints in MODEL_JOINTS.items():
+        if kind == "knee-spherical":
+            assert joints == ("theta", "phi")  # model.SphericalKnee's coordinates
+            continue
         assert model._JOINTS[kind] == joints
 
 
@@ -183,7 +191,7 @@ def test_overrides_create_tables() -> None:
 def test_overrides_do_not_touch_the_input() -> None:
     data = tomllib.loads(builtin_toml("knee-pendulum"))
     apply_overrides(data, ["joints.knee.passive.c=5"])
-    assert "c" not in data["joints"]["knee"]["passive"]
+    assert data["joints"]["knee"]["passive"]["c"] == 0.4
     sc = load_scenario("knee-pendulum")
     assert with_overrides(sc, ["simulation.duration_s=2"]).simulation.duration_s == 2.0
     assert sc.simulation.duration_s == 10.0
@@ -241,7 +249,7 @@ def test_load_from_path_and_errors(tmp_path: Path) -> None:
     ("knee-pendulum", ["subject.mass_kg=0"], "subject.mass_kg", "10 to 250 kg"),
     ("knee-pendulum", ["subject.segments=wintr"], "subject.segments", "winter"),
     ("knee-pendulum", ["subject.sex=x"], "subject.sex", "male, female or unspecified"),
-    ("knee-pendulum", ["model=elbow"], "model", "arm, leg or knee"),
+    ("knee-pendulum", ["model=elbow"], "model", "arm, leg, knee or knee-spherical"),
     ("knee-pendulum", ["environment.gravity_m_s2=31"], "environment.gravity_m_s2", "0 to 30 m/s^2"),
     ("knee-pendulum", ["initial.knee_deg=-40"], "initial.knee_deg", "-30 to 180 deg"),
     ("leg-passive", ["initial.knee_deg=-181"], "initial.knee_deg", "-180 to 180 deg"),

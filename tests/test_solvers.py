@@ -10,7 +10,7 @@ import pytest
 
 from limbsim.errors import SimulationError
 from limbsim.model import build_chain
-from limbsim.simulate import simulate
+from limbsim.simulation import simulate
 from limbsim.solvers import ORDER
 from limbsim.subject import Subject
 

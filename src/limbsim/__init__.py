@@ -33,8 +33,8 @@ _EXPORTS = {
     "Result": "limbsim.result",
     "Scenario": "limbsim.scenario",
     "load_scenario": "limbsim.scenario",
-    "run": "limbsim.simulate",
-    "simulate": "limbsim.simulate",
+    "run": "limbsim.simulation",
+    "simulate": "limbsim.simulation",
 }
 
 __all__ = ["Chain", "InputError", "LimbsimError", "Muscle", "Result", "Scenario",
@@ -47,7 +47,7 @@ if TYPE_CHECKING:
     from limbsim.muscle import Muscle, Stimulation
     from limbsim.result import Result
     from limbsim.scenario import Scenario, load_scenario
-    from limbsim.simulate import run, simulate
+    from limbsim.simulation import run, simulate
     from limbsim.subject import Subject
 
 

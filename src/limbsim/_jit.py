@@ -1,19 +1,54 @@
-"""The compile options of the hot kernels, in one place.
+"""The compile options and the on-disk cache of the compiled kernels, in one place.
 
-``kernel`` compiles without numba's reference counting (``_nrt=False``): the kernels allocate
-nothing, and skipping the atomic increments on every array argument halves the cost of a
-right-hand side. They are cached on disk (``cache=True``), so only a machine's first run compiles.
+Every compiled function of limbsim is decorated through this module:
+
+- ``njit`` is numba's, with ``cache=True``: only a machine's first run compiles.
+- ``kernel`` also compiles without reference counting (``_nrt=False``): the hot kernels allocate
+  nothing, and skipping the atomic increments on every array argument halves the cost of a
+  right-hand side.
+
+numba invalidates a cached function when *its own* file changes, not when a function it inlines
+from another file does. So the cache lives in a directory named after a digest of all kernel
+sources (``~/.cache/limbsim/numba/<digest>``, or ``$XDG_CACHE_HOME``): editing or upgrading any of
+them starts a fresh cache. A user's ``NUMBA_CACHE_DIR`` is respected.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
 from typing import Any
 
-from numba import njit
+import numba
 
-_njit: Any = njit  # numba's stubs do not list the private _nrt option
+#: The modules whose compiled functions call each other.
+KERNEL_MODULES = ("_jit", "trig", "dynamics", "forces", "muscle", "rhs", "solvers", "result")
+
+
+def _cache_dir() -> Path:
+    here = Path(__file__).parent
+    digest = hashlib.sha256()
+    for name in KERNEL_MODULES:
+        digest.update((here / f"{name}.py").read_bytes())
+    digest.update(numba.__version__.encode())
+    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return root / "limbsim" / "numba" / digest.hexdigest()[:16]
+
+
+if not os.environ.get("NUMBA_CACHE_DIR"):
+    setattr(numba.config, "CACHE_DIR", str(_cache_dir()))  # noqa: B010 (not in numba's stubs)
+
+_njit: Any = numba.njit  # numba's stubs do not list the private _nrt option
+
+
+def njit(*args: Any, **options: Any) -> Any:
+    """Decorator: numba's ``njit`` with ``cache=True`` (pass options as keywords)."""
+    if args and callable(args[0]):
+        return _njit(cache=True)(args[0])
+    return _njit(cache=True, **options)
 
 
 def kernel(**options: Any) -> Any:
-    """Decorator: ``njit(cache=True, _nrt=False, **options)``."""
+    """Decorator for allocation-free hot kernels: ``njit(cache=True, _nrt=False, **options)``."""
     return _njit(cache=True, _nrt=False, **options)

@@ -221,7 +221,7 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
 def _run_run(args: argparse.Namespace) -> int:
     """``limbsim run``: simulate a scenario and write its outputs; a diverged run is written too."""
     from limbsim.outputs import write_run
-    from limbsim.simulate import run
+    from limbsim.simulation import run
 
     formats = _formats(args.format)
     if not 1 <= args.fps <= 240:
@@ -267,7 +267,7 @@ def _run_demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from limbsim.outputs import write_run
-    from limbsim.simulate import run
+    from limbsim.simulation import run
 
     code = 0
     for name in DEMO_SCENARIOS:
@@ -281,6 +281,47 @@ def _run_demo(args: argparse.Namespace) -> int:
     print(f"outputs in {args.out}/: trajectory.csv (time series), summary.json (status, metrics), "
           "*.png (figures)")
     return code
+
+
+def _add_analyze_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("what", choices=("pendulum",), metavar="pendulum",
+                   help="the analysis: 'pendulum' (the Wartenberg pendulum test)")
+    p.add_argument("file", metavar="FILE.csv",
+                   help="a CSV with a time_s column and a knee angle column (deg, or rad if the "
+                        "name ends in _rad), any sampling rate; a run's trajectory.csv works")
+    p.add_argument("--angle-column", default=None, metavar="NAME",
+                   help="the angle column (default: knee_deg, or the only other column)")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.add_argument("--figure", default=None, metavar="PNG",
+                   help="also draw the trace with its metrics marked into this file")
+
+
+def _run_analyze(args: argparse.Namespace) -> int:
+    """``limbsim analyze pendulum``: pendulum-test metrics of a measured or simulated trace."""
+    import json
+
+    from limbsim.analysis import pendulum_metrics, read_trace
+
+    t, angle = read_trace(args.file, args.angle_column)
+    metrics = pendulum_metrics(t, angle)
+    data = metrics.to_dict()
+    if args.json:
+        sys.stdout.write(json.dumps(data, indent=2) + "\n")
+    else:
+        for key, value in data.items():
+            if isinstance(value, float):
+                print(f"{key:32s} {value:.4g}")
+            elif isinstance(value, list) and value and isinstance(value[0], float):
+                print(f"{key:32s} " + ", ".join(f"{v:.4g}" for v in value))
+            elif not isinstance(value, list):
+                print(f"{key:32s} {value}")
+    if args.figure:
+        from limbsim.figures import pendulum_trace_figure
+
+        fig = pendulum_trace_figure(t, angle, metrics)
+        fig.savefig(args.figure, dpi=120)
+        print(f"wrote {args.figure}", file=sys.stderr if args.json else sys.stdout)
+    return 0
 
 
 def _add_plot_arguments(p: argparse.ArgumentParser) -> None:
@@ -339,6 +380,15 @@ COMMANDS: tuple[Command, ...] = (
                      "summary and figures under DIR/<scenario>/."),
         add_arguments=_add_demo_arguments,
         run=_run_demo,
+    ),
+    Command(
+        name="analyze",
+        help="analyse a measured or simulated trace (pendulum test metrics)",
+        description=("limbsim analyze pendulum FILE.csv: start and resting angle, first flexion "
+                     "excursion, plateau, relaxation index (and RI/1.6), oscillations, periods, "
+                     "peaks, peak velocities and the log-decrement damping ratio."),
+        add_arguments=_add_analyze_arguments,
+        run=_run_analyze,
     ),
     Command(
         name="plot",

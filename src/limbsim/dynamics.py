@@ -24,44 +24,44 @@ sin(a - b) = sin a cos b - cos a sin b and cos(a - b) = cos a cos b + sin a sin 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from limbsim import trig
+from limbsim._jit import njit
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def angle_difference(si, ci, sj, cj):  # type: ignore[no-untyped-def]
     """(sin(a - b), cos(a - b)) from sin and cos of a and b, without calling sin or cos."""
     return si * cj - ci * sj, ci * cj + si * sj
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def mass_entry(a, b, sij, cij):  # type: ignore[no-untyped-def]
     """M_ij = A_ij cos(theta_i - theta_j) + B_ij sin(theta_i - theta_j)."""
     return a * cij + b * sij
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def velocity_weight(a, b, sij, cij):  # type: ignore[no-untyped-def]
     """Weight w_ij of thetadot_j^2 in V_i (and -w_ij of thetadot_i^2 in V_j):
     w_ij = A_ij sin(theta_i - theta_j) - B_ij cos(theta_i - theta_j)."""
     return a * sij - b * cij
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def gravity_entry(gs, gk, si, ci):  # type: ignore[no-untyped-def]
     """G_i = Gs_i sin(theta_i) + Gk_i cos(theta_i)."""
     return gs * si + gk * ci
 
 
-@njit(cache=True)
+@njit()
 def sincos(theta, s, c):  # type: ignore[no-untyped-def]
     """Fill ``s`` and ``c`` with sin and cos of ``theta``."""
     for i in range(theta.shape[0]):
         s[i], c[i] = trig.sincos(theta[i])
 
 
-@njit(cache=True)
+@njit()
 def mass_matrix_sc(A, B, s, c, M):  # type: ignore[no-untyped-def]
     """Fill ``M`` with the mass matrix, given sin and cos of the segment angles."""
     n = s.shape[0]
@@ -72,7 +72,7 @@ def mass_matrix_sc(A, B, s, c, M):  # type: ignore[no-untyped-def]
             M[i, j] = M[j, i] = mass_entry(A[i, j], B[i, j], sij, cij)
 
 
-@njit(cache=True)
+@njit()
 def bias_sc(A, B, Gs, Gk, s, c, thd, out):  # type: ignore[no-untyped-def]
     """Fill ``out`` with V + G (velocity-product and gravity terms)."""
     n = s.shape[0]
@@ -86,7 +86,7 @@ def bias_sc(A, B, Gs, Gk, s, c, thd, out):  # type: ignore[no-untyped-def]
             out[j] -= w * thd[i] * thd[i]
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def solve_spd(M, r, x):  # type: ignore[no-untyped-def]
     """Solve M x = r for symmetric positive definite M by Cholesky (M is overwritten).
 
@@ -118,7 +118,7 @@ def solve_spd(M, r, x):  # type: ignore[no-untyped-def]
     return True
 
 
-@njit(cache=True)
+@njit()
 def kinetic_energy(A, B, theta, thd):  # type: ignore[no-untyped-def]
     """T = 1/2 thetadot^T M(theta) thetadot, J."""
     n = theta.shape[0]
@@ -131,7 +131,7 @@ def kinetic_energy(A, B, theta, thd):  # type: ignore[no-untyped-def]
     return t
 
 
-@njit(cache=True)
+@njit()
 def potential_energy(Gs, Gk, theta):  # type: ignore[no-untyped-def]
     """Gravitational potential energy V = -sum_i (Gs_i cos theta_i - Gk_i sin theta_i), J.
 
@@ -142,7 +142,7 @@ def potential_energy(Gs, Gk, theta):  # type: ignore[no-untyped-def]
     return v
 
 
-@njit(cache=True)
+@njit()
 def joint_to_segment(sigma, base, q, theta):  # type: ignore[no-untyped-def]
     """Segment angles from clinical joint angles: theta_i = theta_{i-1} + sigma_i q_i, theta_0 = base."""
     prev = base
@@ -151,7 +151,7 @@ def joint_to_segment(sigma, base, q, theta):  # type: ignore[no-untyped-def]
         theta[i] = prev
 
 
-@njit(cache=True)
+@njit()
 def segment_to_joint(sigma, base, theta, q):  # type: ignore[no-untyped-def]
     """Clinical joint angles from segment angles: q_i = sigma_i (theta_i - theta_{i-1})."""
     prev = base
@@ -160,7 +160,7 @@ def segment_to_joint(sigma, base, theta, q):  # type: ignore[no-untyped-def]
         prev = theta[i]
 
 
-@njit(cache=True)
+@njit()
 def joint_torque_to_generalized(sigma, tau, Q):  # type: ignore[no-untyped-def]
     """Q = J^T tau with J = dq/dtheta: a joint moment acts equal and opposite on its two segments.
 
@@ -172,7 +172,7 @@ def joint_torque_to_generalized(sigma, tau, Q):  # type: ignore[no-untyped-def]
             Q[i] -= sigma[i + 1] * tau[i + 1]
 
 
-@njit(cache=True)
+@njit()
 def spherical_knee_accel(D, J, mgd, theta, thd, phid, tau):  # type: ignore[no-untyped-def]
     """The course's two-angle knee (knee-joint-matrix-form): a spherical pendulum.
 

@@ -5,7 +5,7 @@ positive) and returns a moment positive in the direction of increasing q (N m). 
 side (:mod:`limbsim.rhs`) maps joint moments to generalized forces, Q = J^T tau, so each acts
 equal and opposite on the two segments the joint connects.
 
-Parameter rows (built by :mod:`limbsim.simulate` from a scenario):
+Parameter rows (built by :mod:`limbsim.simulation` from a scenario):
 
 ``passive`` row, the double-exponential moment of DESIGN.md (one row per joint)::
 
@@ -22,12 +22,13 @@ multiplies them by 180/pi so the kernels work in radians only.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from limbsim._jit import njit
 
 RAD2DEG = 180.0 / np.pi
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def passive_elastic(k1, k2, k3, k4, phi1, phi2, q):  # type: ignore[no-untyped-def]
     """Elastic part of the double-exponential passive moment (Davy & Audu 1987 form), N m.
 
@@ -41,7 +42,7 @@ def passive_elastic(k1, k2, k3, k4, phi1, phi2, q):  # type: ignore[no-untyped-d
     return lower - upper
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def passive_elastic_energy(k1, k2, k3, k4, phi1, phi2, q):  # type: ignore[no-untyped-def]
     """Potential U of the elastic moment, tau_e = -dU/dq, J.
 
@@ -64,20 +65,20 @@ def passive_elastic_energy(k1, k2, k3, k4, phi1, phi2, q):  # type: ignore[no-un
     return u
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def passive_damping(c, qd):  # type: ignore[no-untyped-def]
     """Viscous part of the passive moment, tau_d = -c qdot, N m."""
     return -c * qd
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def pd_target(offset, amplitude, omega, phase, t):  # type: ignore[no-untyped-def]
     """Target angle and velocity: q* = offset + A sin(omega t + phase), qd* = A omega cos(...)."""
     arg = omega * t + phase
     return offset + amplitude * np.sin(arg), amplitude * omega * np.cos(arg)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def pd_torque(kp, kd, offset, amplitude, omega, phase, limit, t, q, qd):  # type: ignore[no-untyped-def]
     """PD tracking torque, tau = kp (q* - q) + kd (qd* - qd), limited to +-limit, N m.
 
@@ -92,7 +93,7 @@ def pd_torque(kp, kd, offset, amplitude, omega, phase, limit, t, q, qd):  # type
     return tau, False
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def riener_edrich_1999(hip_deg, knee_deg, ankle_dorsi_deg):  # type: ignore[no-untyped-def]
     """Passive elastic moments of Riener & Edrich (1999), with hip-knee-ankle coupling.
 

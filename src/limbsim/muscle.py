@@ -14,7 +14,8 @@ extensor has ``direction = -1`` (its torque extends the knee: negative in flexio
 Models
 ------
 Recruitment (s: normalized stimulus 0..1):
-    ``tanh`` (the course): u = 0.5 tanh(15 (s - 0.5)) + 0.5.
+    ``tanh`` (the course): u = 0.5 tanh(15 (s - 0.5)) + 0.5 for s > 0, and u = 0 without a
+    stimulus (s = 0), so that a muscle with its stimulation off is exactly passive.
     ``linear`` (Veltink et al. 1992, threshold-saturation): u = (s - s_thr)/(s_sat - s_thr),
     0 below threshold and 1 above saturation (the recruitment curve's own shape).
 Activation dynamics (McLean et al. 2003 form, the course's tes procedure):
@@ -46,7 +47,8 @@ Closed-loop stimulation (PID on the joint angle, the classic FES control task):
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from limbsim._jit import njit
 
 # muscle parameter row (km[10]), one muscle
 (M_ON, M_JOINT, M_DIR, M_FMAX, M_LOPT, M_VMAX, M_QOPT, M_FL_KIND, M_FL_WIDTH, M_FV_K, M_FV_N,
@@ -67,9 +69,13 @@ STIM_NONE, STIM_STEP, STIM_RAMP, STIM_TRAPEZOID, STIM_CSV, STIM_PID = range(6)
 _LN005 = np.log(0.05)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def recruitment(kind, s_thr, s_sat, s):  # type: ignore[no-untyped-def]
-    """u(s): ``tanh`` (course, kind 0) or ``linear`` threshold-saturation (Veltink 1992, kind 1)."""
+    """u(s): ``tanh`` (course, kind 0) or ``linear`` threshold-saturation (Veltink 1992, kind 1).
+
+    No stimulus recruits nothing: u(0) = 0 exactly (the tanh curve alone gives 3e-7 there)."""
+    if s <= 0.0:
+        return 0.0
     if kind == 0:
         return 0.5 * np.tanh(15.0 * (s - 0.5)) + 0.5
     if s <= s_thr:
@@ -79,13 +85,13 @@ def recruitment(kind, s_thr, s_sat, s):  # type: ignore[no-untyped-def]
     return (s - s_thr) / (s_sat - s_thr)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def activation_rate(u, a, t_r, t_f):  # type: ignore[no-untyped-def]
     """da/dt = (u - a)(u/t_r + (1 - u)/t_f), 1/s."""
     return (u - a) * (u / t_r + (1.0 - u) / t_f)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def force_length(kind, width, l_norm):  # type: ignore[no-untyped-def]
     """Active force-length factor f_L(l/l_opt): parabola (0), gaussian (1) or geyer (2)."""
     d = l_norm - 1.0
@@ -98,7 +104,7 @@ def force_length(kind, width, l_norm):  # type: ignore[no-untyped-def]
     return np.exp(_LN005 * x * x * x)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def force_velocity(v_short, v_max, k, n_ecc):  # type: ignore[no-untyped-def]
     """Force-velocity factor f_V of the fiber shortening velocity v_short (m/s)."""
     if v_short >= 0.0:
@@ -108,7 +114,7 @@ def force_velocity(v_short, v_max, k, n_ecc):  # type: ignore[no-untyped-def]
     return n_ecc - (n_ecc - 1.0) * (v_max + v_short) / (v_max - 7.56 * k * v_short)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def parallel_elastic(k_pe, e0, l_norm):  # type: ignore[no-untyped-def]
     """Passive parallel force / Fmax (Thelen 2003), zero below optimal length."""
     if l_norm <= 1.0:
@@ -116,7 +122,7 @@ def parallel_elastic(k_pe, e0, l_norm):  # type: ignore[no-untyped-def]
     return (np.exp(k_pe * (l_norm - 1.0) / e0) - 1.0) / (np.exp(k_pe) - 1.0)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def moment_arm(kind, r0, phi_max, q):  # type: ignore[no-untyped-def]
     """r(q), m: constant (0) or Geyer's r0 cos(pi - q - phi_max) (1)."""
     if kind == 0:
@@ -124,7 +130,7 @@ def moment_arm(kind, r0, phi_max, q):  # type: ignore[no-untyped-def]
     return r0 * np.cos(np.pi - q - phi_max)
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def fiber_length(kind, r0, phi_max, rho, l_opt, q_opt, q):  # type: ignore[no-untyped-def]
     """l(q) = l_opt + rho * integral_{q_opt}^{q} r dq', m (rigid tendon)."""
     if kind == 0:
@@ -132,13 +138,13 @@ def fiber_length(kind, r0, phi_max, rho, l_opt, q_opt, q):  # type: ignore[no-un
     return l_opt + rho * r0 * (np.sin(np.pi - q_opt - phi_max) - np.sin(np.pi - q - phi_max))
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def fitness_rate(mu, a, mu_min, t_fat, t_rec):  # type: ignore[no-untyped-def]
     """dmu/dt of the Riener & Veltink (1998) fitness state, 1/s."""
     return (mu_min - mu) * a / t_fat + (1.0 - mu) * (1.0 - a) / t_rec
 
 
-@njit(cache=True)
+@njit()
 def open_loop_stimulus(st, series_t, series_s, t):  # type: ignore[no-untyped-def]
     """s(t) of the open-loop profiles: step, ramp, trapezoid (onset, rise, plateau, fall) or a
     CSV series (linear interpolation, held at its ends)."""
@@ -163,8 +169,27 @@ def open_loop_stimulus(st, series_t, series_s, t):  # type: ignore[no-untyped-de
             return amp * (1.0 - (t - onset - rise - plateau) / fall)
         return 0.0
     if kind == STIM_CSV:
-        return np.interp(t, series_t, series_s)
+        return interpolate(series_t, series_s, t)
     return 0.0
+
+
+@njit(inline="always")
+def interpolate(xs, ys, x):  # type: ignore[no-untyped-def]
+    """Linear interpolation in increasing ``xs``, held at the ends (no allocation)."""
+    n = xs.shape[0]
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[n - 1]:
+        return ys[n - 1]
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xs[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    w = (x - xs[lo]) / (xs[hi] - xs[lo])
+    return ys[lo] + w * (ys[hi] - ys[lo])
 
 
 # -- configuration (Python side) --------------------------------------------------------------

@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from limbsim import dynamics, forces
 from limbsim import rhs as rhs_mod
+from limbsim._jit import njit
 
 #: Per-joint signal rows computed by :func:`joint_signals`, in this order.
 JOINT_SIGNALS = ("deg", "vel_deg_s", "acc_deg_s2", "passive_elastic_torque_n_m",
@@ -31,7 +31,7 @@ ENERGY_SIGNALS = ("kinetic_energy_j", "potential_energy_j", "elastic_energy_j",
                   "total_energy_j")
 
 
-@njit(cache=True)
+@njit()
 def joint_signals(km, t, X, out, mus):  # type: ignore[no-untyped-def]
     """Fill ``out`` (samples, joints, len(JOINT_SIGNALS)) and ``mus`` (samples,
     len(MUSCLE_SIGNALS)) from saved states ``X``.
@@ -64,7 +64,7 @@ def joint_signals(km, t, X, out, mus):  # type: ignore[no-untyped-def]
             mus[k, i] = ws[rhs_mod.MS_S + i, 0]
 
 
-@njit(cache=True)
+@njit()
 def energy_signals(km, X, out):  # type: ignore[no-untyped-def]
     """Fill ``out`` (samples, len(ENERGY_SIGNALS)) from saved states ``X``."""
     n = km[2].shape[0]

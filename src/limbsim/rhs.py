@@ -13,7 +13,7 @@ no muscle is configured. The last four entries integrate the power of the viscou
 T + V + U + E_dissipated - W_active - W_coupled - W_muscle is constant to the integrator's
 accuracy.
 
-``km`` is a tuple of arrays built by :func:`limbsim.simulate.kernel_model`::
+``km`` is a tuple of arrays built by :func:`limbsim.simulation.kernel_model`::
 
     (A, B, Gs, Gk, sigma, base, passive, active, coupled_idx, coupled_fixed_deg,
      muscle, stimulation, series_t, series_s)
@@ -32,10 +32,9 @@ scalar helpers of :mod:`limbsim.dynamics` and :mod:`limbsim.forces`, which numba
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from limbsim import dynamics, forces, muscle, trig
-from limbsim._jit import kernel
+from limbsim._jit import kernel, njit
 
 #: Muscle states after the mechanical state, and integrated energy-account entries after those.
 N_MUSCLE = 3
@@ -64,7 +63,7 @@ def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros((WS_ROWS, n)), np.zeros((n, n))
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def joint_state(km, x, n, ws):  # type: ignore[no-untyped-def]
     """Clinical joint angles and velocities q_i = sigma_i (theta_i - theta_{i-1}) into ws."""
     sigma = km[4]
@@ -216,7 +215,7 @@ def rhs(t, x, km, ws, Mw, dx):  # type: ignore[no-untyped-def]
     return ok
 
 
-@njit(cache=True)
+@njit()
 def stored_energy(km, x, ws):  # type: ignore[no-untyped-def]
     """(T, V, U): kinetic, gravitational and passive-elastic potential energy, J."""
     A, B, Gs, Gk, P = km[0], km[1], km[2], km[3], km[6]
@@ -231,7 +230,7 @@ def stored_energy(km, x, ws):  # type: ignore[no-untyped-def]
     return kin, pot, el
 
 
-@njit(cache=True)
+@njit()
 def energy_balance(km, x, ws):  # type: ignore[no-untyped-def]
     """T + V + U + E_dissipated - W_active - W_coupled - W_muscle: constant for an exact
     solution, J."""

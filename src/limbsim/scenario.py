@@ -7,7 +7,7 @@ the value and what is allowed. The keys of DESIGN.md ("Interfaces") are a user c
 
 Layout, with defaults (angles in degrees at the edges, SI inside the simulator)::
 
-    model = "knee"                  # arm | leg | knee (required)
+    model = "knee"                  # arm | leg | knee | knee-spherical (required)
     description = ""                # one line
 
     [subject]
@@ -80,6 +80,9 @@ arm-active-1, -2, -3       arm   course active Conditions 1-3, PD tracking of a 
 leg-passive                leg   passive swing from a raised thigh (hip 45 deg), course Table 1.1
 knee-pendulum              knee  pendulum test: passive knee (Davy & Audu 1987) released from extension
 knee-extension             knee  active FES knee extension: stimulated quadriceps (course muscle chain)
+knee-extension-course      knee  the course GUI's active test values (c 6, k 5/9.8/11/21.8) with fixed physics
+knee-hold                  knee  closed-loop FES: PID on the knee angle holds 30 deg
+knee-spherical-swing       knee-spherical  the course's two-angle knee swinging with an azimuthal rate
 ========================== ===== ======================================================================
 
 Extending the schema. A new table is a new :class:`_Table` subclass and one field of
@@ -113,6 +116,7 @@ MODEL_JOINTS: dict[str, tuple[str, ...]] = {
     "arm": ("shoulder", "elbow", "wrist"),
     "leg": ("hip", "knee", "ankle"),
     "knee": ("knee",),
+    "knee-spherical": ("theta", "phi"),
 }
 #: Integrators a scenario may name; the first two are fixed-step.
 INTEGRATORS: tuple[str, ...] = ("rk4", "semi-implicit-euler", "DOP853", "Radau", "LSODA")
@@ -124,7 +128,7 @@ MAX_INITIAL_SPEED_DEG_S = 5000.0
 ANGLE_RANGE_DEG = (-180.0, 180.0)
 KNEE_MODEL_ANGLE_RANGE_DEG = (-30.0, 180.0)
 
-ModelName = Literal["arm", "leg", "knee"]
+ModelName = Literal["arm", "leg", "knee", "knee-spherical"]
 Integrator = Literal["rk4", "semi-implicit-euler", "DOP853", "Radau", "LSODA"]
 CoupledModel = Literal["none", "riener-edrich-1999"]
 
@@ -479,7 +483,8 @@ class Scenario(_Table):
     in joint order (missing ones are filled with 0 when the scenario is validated).
     """
 
-    model: ModelName = _field(allowed="arm, leg or knee", description="Which limb model.")
+    model: ModelName = _field(allowed="arm, leg, knee or knee-spherical",
+                              description="Which limb model.")
     description: str = _field("", allowed="a string", description="One line.")
     subject: SubjectConfig = _field(allowed="a table", description="The person.")
     environment: EnvironmentConfig = Field(default_factory=EnvironmentConfig)
@@ -551,6 +556,21 @@ class Scenario(_Table):
                 raise _Invalid(f"{where}.phi1_deg", p.phi1_deg,
                                f"less than phi2_deg = {p.phi2_deg:g} deg (the lower limit must lie "
                                "below the upper limit)")
+        if self.model == "knee-spherical":
+            # the course's two-angle knee: theta polar angle from the downward vertical, phi
+            # azimuth; only gravity acts (the seed gives it no joint moments)
+            given: tuple[tuple[object, str], ...] = (
+                (self.joints, "joints"), (self.muscle, "muscle"),
+                (self.coupled_passive, "coupled_passive"))
+            for extra, key in given:
+                if extra:
+                    raise _Invalid(key, "a table", "no joint moments for knee-spherical",
+                                   "the course's two-angle knee has gravity only")
+            theta = self.initial["theta_deg"]
+            if self.initial["phi_vel_deg_s"] != 0.0 and not 0.0 < theta < 180.0:
+                raise _Invalid("initial.theta_deg", theta, "0 < theta_deg < 180 when "
+                               "phi_vel_deg_s != 0", "the polar axis is singular: a swing with "
+                               "azimuthal speed cannot start on it")
         if self.muscle is not None and self.muscle.joint not in self.joint_names:
             raise _Invalid("muscle.joint", self.muscle.joint,
                            f"a joint of the {self.model} model: {', '.join(self.joint_names)}")

@@ -23,8 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from limbsim import dynamics
 from limbsim import rhs as rhs_mod
-from limbsim._jit import kernel
+from limbsim._jit import kernel, njit
 from limbsim.rhs import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR, WS_QD
 
 FIXED_STEP = ("rk4", "semi-implicit-euler")
@@ -284,3 +285,51 @@ def _joint_vel(km: tuple, x: np.ndarray, n: int) -> np.ndarray:
     ws, _ = rhs_mod.workspace(n)
     rhs_mod.stored_energy(km, x, ws)  # fills the joint state rows
     return ws[WS_QD].copy()
+
+
+@njit()
+def _spherical_rhs(D, J, mgd, x, dx):  # type: ignore[no-untyped-def]
+    """x = (theta, phi, thetadot, phidot); False on the singular polar axis (phidot != 0)."""
+    thdd, phidd, ok = dynamics.spherical_knee_accel(D, J, mgd, x[0], x[2], x[3], 0.0)
+    dx[0], dx[1], dx[2], dx[3] = x[2], x[3], thdd, phidd
+    return ok
+
+
+@njit()
+def integrate_spherical(D, J, mgd, x0, dt, nsteps, save_every, out):  # type: ignore[no-untyped-def]
+    """RK4 (the same tableau as :func:`_step_rk4`) for the course's two-angle knee.
+
+    Returns (status, saved rows, steps taken); stops with SINGULAR where the azimuthal equation
+    has no finite acceleration, NONFINITE if the state is lost."""
+    x = x0.copy()
+    K = np.empty((4, 4))
+    xt = np.empty(4)
+    out[0, :] = x
+    nsaved = 1
+    k = 0
+    status = OK
+    while k < nsteps:
+        ok = True
+        for stage in range(4):
+            a = RK4_A[stage] * dt
+            for i in range(4):
+                xt[i] = x[i] + a * K[stage - 1, i] if stage > 0 else x[i]
+            ok &= _spherical_rhs(D, J, mgd, xt, K[stage])
+        if not ok:
+            status = SINGULAR
+            break
+        for i in range(4):
+            x[i] += dt * (RK4_B[0] * K[0, i] + RK4_B[1] * K[1, i] + RK4_B[2] * K[2, i]
+                          + RK4_B[3] * K[3, i])
+        if not (np.isfinite(x[0]) and np.isfinite(x[1]) and np.isfinite(x[2])
+                and np.isfinite(x[3])):
+            status = NONFINITE
+            break
+        k += 1
+        if k % save_every == 0:
+            out[nsaved, :] = x
+            nsaved += 1
+    if k % save_every != 0:
+        out[nsaved, :] = x
+        nsaved += 1
+    return status, nsaved, k

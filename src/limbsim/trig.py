@@ -11,7 +11,8 @@ three-part pi/2 no longer reduces exactly. Accuracy is tested against numpy over
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from limbsim._jit import njit
 
 #: |x| above which the three-part reduction is not exact and libm is used instead.
 REDUCTION_LIMIT = 1.0e5
@@ -38,7 +39,7 @@ _C5 = 2.08757232129817482790e-09
 _C6 = -1.13596475577881948265e-11
 
 
-@njit(cache=True, inline="always")
+@njit(inline="always")
 def sincos(x):  # type: ignore[no-untyped-def]
     """(sin x, cos x), accurate to ~1 ulp for |x| <= REDUCTION_LIMIT."""
     if not abs(x) <= REDUCTION_LIMIT:  # also NaN

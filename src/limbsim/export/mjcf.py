@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 
 from limbsim.errors import InputError
 from limbsim.model import Chain
-from limbsim.simulate import passive_rows
+from limbsim.simulation import passive_rows
 
 #: Long-axis (body z) principal moment as a fraction of the flexion-axis (y) moment. It does not
 #: enter planar motion (see the module docstring); it only has to satisfy the triangle inequality.
@@ -110,7 +110,7 @@ def chain_to_mjcf(chain: Chain, *, passive: Mapping[str, Any] | None = None,
     chain
         An ``arm``, ``leg`` or seated ``knee`` chain from :func:`limbsim.model.build_chain`.
     passive
-        Optional ``{joint: params}`` as for :func:`limbsim.simulate.simulate` (objects with
+        Optional ``{joint: params}`` as for :func:`limbsim.simulation.simulate` (objects with
         ``c, k1, k2, k3, k4, phi1_deg, phi2_deg, exponent_unit``). ``c`` becomes the joint
         ``damping``; the elastic terms, which MJCF cannot express, are written as a comment and
         a ``<numeric>`` field per joint and need :func:`mujoco_passive_callback` at run time.
@@ -259,7 +259,7 @@ def mujoco_passive_callback(chain: Chain, passive: Mapping[str, Any] | None
     chain
         The chain exported with :func:`chain_to_mjcf`.
     passive
-        ``{joint: params}`` as for :func:`limbsim.simulate.simulate`; ``exponent_unit = "deg"``
+        ``{joint: params}`` as for :func:`limbsim.simulation.simulate`; ``exponent_unit = "deg"``
         is converted to exponents per rad as the simulator does. Joints without an elastic term
         (k1 = k3 = 0) are left out; ``c`` is ignored here (it is the MJCF joint damping).
 

@@ -18,7 +18,7 @@ import numpy as np
 from limbsim import solvers
 from limbsim.errors import SimulationError
 from limbsim.forces import RAD2DEG
-from limbsim.model import Chain, build_chain
+from limbsim.model import Chain, SphericalKnee, build_chain
 from limbsim.muscle import MUSCLE_ROW, Muscle, Stimulation
 from limbsim.result import Result, build_columns
 from limbsim.rhs import ENERGY_GROWTH, N_QUAD, NONFINITE, SETTLED, SINGULAR
@@ -181,6 +181,8 @@ def run(scenario: Any, overrides: Sequence[str] = (), *, raise_on_divergence: bo
 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(
         str(scenario) if isinstance(scenario, Path) else scenario, list(overrides))
+    if sc.model == "knee-spherical":
+        return _run_spherical(sc, raise_on_divergence)
     subject = Subject(sc.subject.mass_kg, sc.subject.height_m, sc.subject.sex)
     chain = build_chain(sc.model, subject, sc.subject.segments, sc.environment.gravity_m_s2)
     initial = sc.initial_angles_deg()
@@ -202,3 +204,68 @@ def run(scenario: Any, overrides: Sequence[str] = (), *, raise_on_divergence: bo
                     stimulation=sc.stimulation.build() if sc.stimulation is not None else None,
                     scenario=sc,
                     raise_on_divergence=raise_on_divergence)
+
+
+def simulate_spherical(model: SphericalKnee, *, theta_deg: float, phi_deg: float = 0.0,
+                       theta_vel_deg_s: float = 0.0, phi_vel_deg_s: float = 0.0, dt: float = 1e-3,
+                       duration: float = 5.0, save_every: int = 1, scenario: Any = None,
+                       raise_on_divergence: bool = True) -> Result:
+    """Swing the course's two-angle knee (:class:`~limbsim.model.SphericalKnee`) under gravity
+    with RK4. Columns: theta and phi (deg, deg/s), energies, and the azimuthal momentum
+    J sin^2(theta) phidot, which the exact solution conserves."""
+    import time
+
+    x0 = np.radians([theta_deg, phi_deg, theta_vel_deg_s, phi_vel_deg_s])
+    nsteps = int(round(duration / dt))
+    out = np.empty((nsteps // save_every + 2, 4))
+    start = time.perf_counter()
+    status, nsaved, k = solvers.integrate_spherical(model.D, model.J, model.mgd, x0, dt, nsteps,
+                                                    save_every, out)
+    wall = time.perf_counter() - start
+    X = out[:nsaved]
+    steps = np.arange(nsaved) * save_every
+    steps[-1] = min(steps[-1], k)
+    t = steps * dt
+    th, ph, thd, phd = X[:, 0], X[:, 1], X[:, 2], X[:, 3]
+    kin = 0.5 * model.D * thd**2 + 0.5 * model.J * np.sin(th) ** 2 * phd**2
+    pot = model.mgd * (1.0 - np.cos(th))
+    columns = {"time_s": t, "theta_deg": np.degrees(th), "theta_vel_deg_s": np.degrees(thd),
+               "phi_deg": np.degrees(ph), "phi_vel_deg_s": np.degrees(phd),
+               "kinetic_energy_j": kin, "potential_energy_j": pot,
+               "dissipated_energy_j": np.zeros_like(t), "total_energy_j": kin + pot,
+               "azimuthal_momentum_kg_m2_s": model.J * np.sin(th) ** 2 * phd}
+    state = _STATUS[int(status)]
+    message = solvers._MESSAGES[int(status)]
+    if state != "completed":
+        message = (f"{message} after t = {t[-1]:.6g} s: theta {columns['theta_deg'][-1]:.6g} deg, "
+                   f"phi speed {columns['phi_vel_deg_s'][-1]:.6g} deg/s (the two-angle knee is "
+                   "singular on its polar axis). The result up to that point is kept.")
+    result = Result(columns=columns, status=state, message=message,
+                    stats={"integrator": "rk4", "dt_s": dt, "duration_s": duration,
+                           "save_every": save_every, "steps": int(k), "rhs_evaluations": 4 * int(k),
+                           "wall_time_s": wall, "saved_samples": int(nsaved)},
+                    joints=("theta", "phi"), scenario=scenario)
+    result.extra["model"] = {"kind": "knee-spherical", "table": model.table,
+                             "mass_kg": model.subject.mass_kg, "height_m": model.subject.height_m,
+                             "gravity_m_s2": model.gravity_m_s2}
+    if raise_on_divergence and not result.ok:
+        raise SimulationError(message, result)
+    return result
+
+
+def _run_spherical(sc: Any, raise_on_divergence: bool) -> Result:
+    from limbsim.model import build_spherical_knee
+
+    subject = Subject(sc.subject.mass_kg, sc.subject.height_m, sc.subject.sex)
+    model = build_spherical_knee(subject, sc.subject.segments, sc.environment.gravity_m_s2)
+    ini = sc.initial
+    sim = sc.simulation
+    if sim.integrator != "rk4":
+        from limbsim.errors import InputError
+
+        raise InputError("simulation.integrator", sim.integrator, "rk4 for knee-spherical")
+    return simulate_spherical(model, theta_deg=ini["theta_deg"], phi_deg=ini["phi_deg"],
+                              theta_vel_deg_s=ini["theta_vel_deg_s"],
+                              phi_vel_deg_s=ini["phi_vel_deg_s"], dt=sim.dt_s,
+                              duration=sim.duration_s, save_every=sim.save_every, scenario=sc,
+                              raise_on_divergence=raise_on_divergence)

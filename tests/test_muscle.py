@@ -1,0 +1,170 @@
+"""Stimulation to torque: each stage against its equation, and the FES scenarios' physics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import limbsim
+from limbsim import muscle as M
+from limbsim.errors import InputError
+from limbsim.muscle import Muscle, Stimulation
+from limbsim.scenario import load_scenario
+
+KNEE_PASSIVE = {"knee": load_scenario("knee-extension").resolved_passive()["knee"]}
+
+
+@pytest.fixture(scope="module")
+def knee():
+    return limbsim.build_chain("knee", limbsim.Subject(70, 1.72), "winter", 9.81)
+
+
+def test_recruitment_curve_values():
+    assert M.recruitment(0, 0.1, 0.9, 0.5) == 0.5
+    assert M.recruitment(0, 0.1, 0.9, 0.0) == 0.0  # no stimulus, no recruitment
+    assert M.recruitment(0, 0.1, 0.9, 1e-9) == pytest.approx(0.5 * math.tanh(-7.5) + 0.5)
+    assert M.recruitment(0, 0.1, 0.9, 1.0) > 1 - 1e-6
+    # Veltink 1992: linear between threshold and saturation
+    assert M.recruitment(1, 0.2, 0.6, 0.1) == 0.0
+    assert M.recruitment(1, 0.2, 0.6, 0.4) == pytest.approx(0.5)
+    assert M.recruitment(1, 0.2, 0.6, 0.9) == 1.0
+
+
+def test_activation_rises_in_tr_and_falls_in_tf(knee):
+    """u = 1: da/dt = (1 - a)/t_r, so a(t_r) = 1 - 1/e; u = 0: a(t_f) = a0/e. t_r != t_f."""
+    stim = Stimulation("trapezoid", amplitude=1.0, onset_s=0.0, rise_s=1e-9, plateau_s=1.0,
+                       fall_s=1e-9)
+    res = limbsim.simulate(knee, initial_deg={"knee": 90}, passive=KNEE_PASSIVE, muscle=Muscle(),
+                           stimulation=stim, dt=1e-4, duration=2.0)
+    t, a, u = res.t, res["activation_a"], res["recruitment_u"]
+    tr, tf = 0.100, 0.150
+    i_r = np.argmax(a >= 1 - math.exp(-1) * (1 - a[0]) - 1e-12)
+    # u is 1 - 3e-7, not exactly 1: the 63 % point is within 1 ms of t_r
+    assert t[i_r] == pytest.approx(tr, abs=1e-3)
+    off = 1.0 + 2e-9
+    a_off = np.interp(off, t, a)
+    i_f = np.argmax((t > off) & (a <= a_off / math.e))
+    assert t[i_f] - off == pytest.approx(tf, abs=1e-3)
+    assert u.max() == pytest.approx(1.0, abs=1e-6)
+
+
+def test_force_length_and_velocity_shapes():
+    for kind, width in ((0, 0.5), (1, 0.5), (2, 0.56)):
+        ls = np.linspace(0.4, 1.6, 1201)
+        f = np.array([M.force_length(kind, width, x) for x in ls])
+        assert ls[np.argmax(f)] == pytest.approx(1.0)
+        assert f.max() == pytest.approx(1.0)
+    assert M.force_length(0, 0.5, 1.5) == 0.0 and M.force_length(0, 0.5, 0.75) == pytest.approx(0.75)
+    vmax = 0.87
+    assert M.force_velocity(0.0, vmax, 2.5, 1.5) == 1.0
+    assert M.force_velocity(vmax, vmax, 2.5, 1.5) == 0.0
+    assert M.force_velocity(0.5 * vmax, vmax, 2.5, 1.5) == pytest.approx(0.5 / 2.25)
+    ecc = [M.force_velocity(-v, vmax, 2.5, 1.5) for v in (1e-6, 0.1, 1.0, 100.0)]
+    assert all(e > 1.0 for e in ecc) and np.all(np.diff(ecc) > 0) and ecc[-1] < 1.5 + 0.5 / 18.9 + 1e-9
+    assert ecc[0] == pytest.approx(1.0, abs=1e-4)  # continuous at zero velocity
+
+
+def test_isometric_torque_equals_fmax_fl_r(knee):
+    """At rest (v = 0, f_V = 1) and full activation, the muscle moment is -Fmax f_L(l) r."""
+    m = Muscle(optimal_angle_deg=60.0, moment_arm_m=0.04)
+    res = limbsim.simulate(knee, initial_deg={"knee": 75.0}, muscle=m,
+                           stimulation=Stimulation("step", amplitude=1.0), initial_activation=1.0,
+                           dt=1e-3, duration=0.01)
+    l_norm = (m.optimal_fiber_length_m + 0.04 * math.radians(75.0 - 60.0)) / m.optimal_fiber_length_m
+    fl = 1.0 - ((l_norm - 1.0) / 0.5) ** 2
+    assert res["fiber_length_norm"][0] == pytest.approx(l_norm, rel=1e-12)
+    assert res["knee_muscle_torque_n_m"][0] == pytest.approx(-1800.0 * fl * 0.04, rel=1e-12)
+
+
+def test_geyer_moment_arm_and_fiber_length_are_consistent():
+    """dl/dq = rho r(q): the closed-form fiber length differentiates to the moment arm."""
+    r0, phimax, rho, lopt, qopt = 0.06, math.radians(165), 0.7, 0.1, math.radians(60)
+    for q in np.radians([10.0, 45.0, 90.0]):
+        h = 1e-6
+        dl = (M.fiber_length(1, r0, phimax, rho, lopt, qopt, q + h)
+              - M.fiber_length(1, r0, phimax, rho, lopt, qopt, q - h)) / (2 * h)
+        assert dl == pytest.approx(rho * M.moment_arm(1, r0, phimax, q), rel=1e-7)
+    assert M.fiber_length(1, r0, phimax, rho, lopt, qopt, qopt) == pytest.approx(lopt)
+
+
+def test_knee_extension_reaches_near_full_extension():
+    res = limbsim.run("knee-extension")
+    onset = 0.5
+    reached = res.t[np.argmax(res["knee_deg"] < 15.0)]
+    assert res["knee_deg"].min() < 15.0 and reached - onset < 1.5
+    # held by the passive extension limit: it does not hyperextend by more than a few degrees
+    assert res["knee_deg"].min() > -10.0
+    bal = res.energy_balance()
+    assert bal["max_abs_drift_j"] < 1e-6 * bal["muscle_work_j"]
+
+
+def test_stimulation_off_equals_the_passive_knee_exactly(knee):
+    kw = dict(initial_deg={"knee": 30.0}, passive=KNEE_PASSIVE, dt=1e-3, duration=3.0)
+    passive = limbsim.simulate(knee, **kw)
+    silent = limbsim.simulate(knee, muscle=Muscle(), stimulation=Stimulation("none"), **kw)
+    np.testing.assert_array_equal(silent["knee_deg"], passive["knee_deg"])
+    assert not silent["muscle_force_n"].any()
+
+
+def test_fatigue_lowers_a_long_tetanus_and_recovers(knee):
+    stim = Stimulation("trapezoid", amplitude=1.0, onset_s=0.0, rise_s=0.1, plateau_s=60.0,
+                       fall_s=0.1)
+    kw = dict(initial_deg={"knee": 20.0}, passive=KNEE_PASSIVE, stimulation=stim, dt=2e-3,
+              duration=120.0, save_every=50)
+    fresh = limbsim.simulate(knee, muscle=Muscle(), **kw)
+    tired = limbsim.simulate(knee, muscle=Muscle(fatigue=True), **kw)
+    t = fresh.t
+    late = (t > 50) & (t < 60)
+    assert np.all(tired["fitness_mu"][late] < 0.45)
+    assert np.all(np.diff(tired["fitness_mu"][(t > 1) & (t < 60)]) < 0)
+    ratio = tired["muscle_force_n"][late].mean() / fresh["muscle_force_n"][late].mean()
+    assert ratio < 0.75
+    # the force is the fresh Hill force scaled by the fitness: F = mu a Fmax f_L f_V
+    hill = (1800.0 * tired["activation_a"] * tired["force_length_factor"]
+            * tired["force_velocity_factor"])
+    np.testing.assert_allclose(tired["muscle_force_n"], tired["fitness_mu"] * hill, rtol=1e-12)
+    # at rest the fitness recovers towards 1 (T_rec = 50 s)
+    mu = tired["fitness_mu"]
+    assert mu[-1] > mu[np.argmin(np.abs(t - 61.0))] + 0.2
+
+
+def test_closed_loop_holds_target_and_records_saturation():
+    res = limbsim.run("knee-hold")
+    late = res.t > 3.0
+    assert np.abs(res["knee_deg"][late] - 30.0).max() < 0.5
+    assert res["stimulus_saturated"].any()
+    assert np.all((res["stimulus"] >= 0) & (res["stimulus"] <= 1))
+    sat = res["stimulus_saturated"] > 0
+    assert np.all((res["stimulus_command"][sat] > 1) | (res["stimulus_command"][sat] < 0))
+
+
+@pytest.mark.parametrize("override, field", [
+    ("stimulation.amplitude=1.5", "stimulation.amplitude"),
+    ("muscle.t_rise_s=-0.1", "muscle.t_rise_s"),
+    ("muscle.optimal_fiber_length_m=0", "muscle.optimal_fiber_length_m"),
+    ("muscle.fmax_n=0", "muscle.fmax_n"),
+])
+def test_bad_muscle_input_names_the_field(override, field):
+    with pytest.raises(InputError) as err:
+        load_scenario("knee-extension", [override])
+    assert field in str(err.value)
+
+
+def test_stimulus_csv_errors_name_the_file_and_column(tmp_path):
+    good = tmp_path / "s.csv"
+    good.write_text("time_s,stimulus\n0,0\n1,0.5\n2,0.5\n")
+    res = limbsim.run("knee-extension", ["stimulation.profile=csv",
+                                         f"stimulation.csv_path={good}",
+                                         "simulation.duration_s=2"])
+    assert res["stimulus"][-1] == pytest.approx(0.5)
+    bad_col = tmp_path / "c.csv"
+    bad_col.write_text("time_s,level\n0,0\n1,1\n")
+    bad_time = tmp_path / "t.csv"
+    bad_time.write_text("time_s,stimulus\n0,0\n2,1\n1,1\n")
+    for path, words in ((bad_col, "stimulus"), (bad_time, "time_s")):
+        with pytest.raises(InputError) as err:
+            limbsim.run("knee-extension", ["stimulation.profile=csv",
+                                           f"stimulation.csv_path={path}"])
+        assert words in str(err.value) and "stimulation.csv_path" in str(err.value) or str(path) in str(err.value)
