@@ -167,4 +167,5 @@ def test_stimulus_csv_errors_name_the_file_and_column(tmp_path):
         with pytest.raises(InputError) as err:
             limbsim.run("knee-extension", ["stimulation.profile=csv",
                                            f"stimulation.csv_path={path}"])
-        assert words in str(err.value) and "stimulation.csv_path" in str(err.value) or str(path) in str(err.value)
+        msg = str(err.value)
+        assert words in msg and ("stimulation.csv_path" in msg or str(path) in msg)
