@@ -1,0 +1,279 @@
+"""Many variants of one model in one call, on every core: the batch path of the same kernels.
+
+A :class:`Batch` is built from a base scenario (or chain and force parameters). Each variant may
+change the subject (body mass and height), the initial state, any passive or PD parameter, the
+muscle and the stimulation. Each variant is integrated by :func:`limbsim.solvers.integrate_fixed`
+itself (one kernel family, no second implementation), in parallel over variants with
+``numba.prange``, in chunks so that memory stays bounded whatever N.
+
+Subject scaling. Every anthropometric table of limbsim is linear in body mass (segment masses)
+and height (lengths, COM positions), so the chain constants scale exactly:
+
+    A, B ~ mass * height^2,    Gs, Gk ~ mass * height
+
+A variant's subject is therefore a pair of factors (mass / base mass, height / base height) on
+the base chain's constants, not a new chain (tested against building the chain directly).
+
+What is kept (``keep``): ``"final"`` (the last state of every variant), ``"every"`` (every
+``save_every``-th state, shape (N, samples, state)) or both through :class:`BatchResult`.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numba
+import numpy as np
+from numba import prange
+
+from limbsim import rhs as rhs_mod
+from limbsim import solvers
+from limbsim._jit import njit
+from limbsim.model import Chain
+from limbsim.muscle import MUSCLE_ROW, STIM_ROW
+from limbsim.simulation import (
+    _STATUS,
+    active_rows,
+    coupled_rows,
+    initial_state,
+    kernel_model,
+    passive_rows,
+)
+
+#: Variants per chunk: bounds memory (a chunk's trajectories) whatever N.
+CHUNK = 65_536
+
+_PASSIVE_FIELDS = ("c", "k1", "k2", "k3", "k4", "phi1", "phi2")
+_ACTIVE_FIELDS = ("kp", "kd", "offset", "amplitude", "omega", "phase", "limit")
+
+
+@njit(parallel=True)
+def _run_chunk(method, km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nsteps, save_every,
+               energy_frac, out, status, steps):  # type: ignore[no-untyped-def]
+    """Integrate every variant of a chunk with the single-run kernel (parallel over variants)."""
+    A0, B0, Gs0, Gk0, sigma, base = km[0], km[1], km[2], km[3], km[4], km[5]
+    cidx, cfix, series_t, series_s = km[8], km[9], km[12], km[13]
+    n = Gs0.shape[0]
+    nx = X0.shape[1]
+    for v in prange(X0.shape[0]):
+        fa = scale_m[v] * scale_h[v] * scale_h[v]
+        fg = scale_m[v] * scale_h[v]
+        A = A0 * fa
+        B = B0 * fa
+        Gs = Gs0 * fg
+        Gk = Gk0 * fg
+        kmv = (A, B, Gs, Gk, sigma, base, P[v], D[v], cidx, cfix, MU[v], ST[v], series_t,
+               series_s)
+        ws = np.zeros((rhs_mod.WS_ROWS, n))
+        Mw = np.zeros((n, n))
+        stages = np.empty((6, nx))
+        x = X0[v].copy()
+        kin, _, el = rhs_mod.stored_energy(kmv, x, ws)
+        scale = kin + el
+        for i in range(n):
+            scale += abs(Gs[i]) + abs(Gk[i])
+        tol = energy_frac * (scale + 1e-6) if energy_frac > 0.0 else np.inf
+        st, nsaved, k, _ = solvers.integrate_fixed(method, kmv, x, t0, dt, nsteps, save_every,
+                                                   0.0, 0, tol, out[v], ws, Mw, stages)
+        status[v] = st
+        steps[v] = k
+        # rows after the last saved one repeat the last state (the run stopped early)
+        for r in range(nsaved, out.shape[1]):
+            for i in range(nx):
+                out[v, r, i] = out[v, nsaved - 1, i]
+
+
+@dataclass
+class BatchResult:
+    """States of N variants.
+
+    Attributes
+    ----------
+    t
+        Saved times, s (shared by all variants).
+    states
+        (N, len(t), state) in the kernel's layout (see :mod:`limbsim.rhs`); a variant that
+        stopped early repeats its last state.
+    status
+        (N,) status names (``completed``, ``diverged``, ``singular``).
+    steps
+        (N,) steps taken.
+    joints, sigma, base_rad
+        To turn segment angles into joint angles (:meth:`joint_angles_deg`).
+    wall_time_s
+        Integration time of the whole batch.
+    """
+
+    t: np.ndarray
+    states: np.ndarray
+    status: np.ndarray
+    steps: np.ndarray
+    joints: tuple[str, ...]
+    sigma: np.ndarray
+    base_rad: float
+    wall_time_s: float
+
+    def joint_angles_deg(self) -> np.ndarray:
+        """(N, len(t), n) clinical joint angles, deg."""
+        n = len(self.joints)
+        theta = self.states[:, :, :n]
+        prev = np.concatenate([np.full(theta.shape[:2] + (1,), self.base_rad), theta[:, :, :-1]],
+                              axis=2)
+        return np.degrees(self.sigma * (theta - prev))
+
+    def joint_velocities_deg_s(self) -> np.ndarray:
+        """(N, len(t), n) clinical joint velocities, deg/s."""
+        n = len(self.joints)
+        thd = self.states[:, :, n:2 * n]
+        prev = np.concatenate([np.zeros(thd.shape[:2] + (1,)), thd[:, :, :-1]], axis=2)
+        return np.degrees(self.sigma * (thd - prev))
+
+    def final_deg(self) -> dict[str, np.ndarray]:
+        """Final joint angles by joint name, deg."""
+        q = self.joint_angles_deg()[:, -1, :]
+        return {j: q[:, i] for i, j in enumerate(self.joints)}
+
+
+class Batch:
+    """Variants of one chain with its force parameters; see the module docstring.
+
+    Parameters
+    ----------
+    chain
+        The base model; variants scale it by subject.
+    passive, active, coupled, coupled_fixed_deg, muscle, stimulation
+        The base force parameters, as for :func:`limbsim.simulation.simulate`.
+    """
+
+    def __init__(self, chain: Chain, *, passive: Mapping[str, Any] | None = None,
+                 active: Mapping[str, Any] | None = None, coupled: str = "none",
+                 coupled_fixed_deg: Mapping[str, float] | None = None, muscle: Any = None,
+                 stimulation: Any = None) -> None:
+        self.chain = chain
+        self.P = passive_rows(chain, passive)
+        self.D = active_rows(chain, active)
+        self.km = kernel_model(chain, self.P, self.D,
+                               coupled_rows(chain, coupled, coupled_fixed_deg), muscle,
+                               stimulation)
+        self.nx = 2 * chain.n + rhs_mod.N_MUSCLE + rhs_mod.N_QUAD
+
+    @classmethod
+    def from_scenario(cls, scenario: Any) -> Batch:
+        """The batch of a scenario (name, path or Scenario); its [simulation] is not used."""
+        from limbsim.model import build_chain
+        from limbsim.scenario import Scenario, load_scenario, resolved_passive
+        from limbsim.subject import Subject
+
+        sc = scenario if isinstance(scenario, Scenario) else load_scenario(str(scenario))
+        chain = build_chain(sc.model, Subject(sc.subject.mass_kg, sc.subject.height_m,
+                                              sc.subject.sex),
+                            sc.subject.segments, sc.environment.gravity_m_s2)
+        active = {j: spec.active for j, spec in sc.joints.items() if spec.active is not None}
+        cp = sc.coupled_passive
+        b = cls(chain, passive=resolved_passive(sc), active=active,
+                coupled=cp.model if cp else "none",
+                coupled_fixed_deg={"hip": cp.hip_deg, "ankle": cp.ankle_deg} if cp else None,
+                muscle=sc.muscle.build() if sc.muscle else None,
+                stimulation=sc.stimulation.build() if sc.stimulation else None)
+        b.scenario_initial = (sc.initial_angles_deg(), sc.initial_velocities_deg_s())
+        return b
+
+    scenario_initial: tuple[dict[str, float], dict[str, float]] | None = None
+
+    def run(self, n_variants: int, *, mass_kg: Sequence[float] | np.ndarray | None = None,
+            height_m: Sequence[float] | np.ndarray | None = None,
+            initial_deg: Mapping[str, Any] | None = None,
+            initial_vel_deg_s: Mapping[str, Any] | None = None,
+            passive: Mapping[tuple[str, str], Any] | None = None,
+            active: Mapping[tuple[str, str], Any] | None = None,
+            muscle: Mapping[int, Any] | None = None,
+            solver: str = "rk4", dt: float = 1e-3, duration: float = 1.0,
+            keep: str = "final", save_every: int = 1, energy_check: bool = True,
+            workers: int | None = None) -> BatchResult:
+        """Integrate ``n_variants`` variants.
+
+        Each keyword maps to a scalar (all variants) or an array of length ``n_variants``:
+        ``mass_kg``, ``height_m`` (subject; the base chain's when omitted), ``initial_deg`` and
+        ``initial_vel_deg_s`` by joint, ``passive`` by (joint, field) with fields c, k1..k4
+        (SI, exponents per rad) and phi1, phi2 (rad), ``active`` by (joint, field) with fields
+        kp, kd, offset, amplitude (rad), omega (rad/s), phase (rad), limit (N m), ``muscle`` by
+        index of :mod:`limbsim.muscle`'s M_* layout. ``keep``: ``"final"`` or ``"every"``
+        (every ``save_every``-th step). ``workers``: threads (default: all cores).
+        """
+        if solver not in solvers.FIXED_STEP:
+            raise ValueError(f"batch runs use a fixed-step solver: {', '.join(solvers.FIXED_STEP)}")
+        if keep not in ("final", "every"):
+            raise ValueError("keep must be 'final' or 'every'")
+        N = int(n_variants)
+        chain = self.chain
+        nsteps = int(round(duration / dt))
+        every = nsteps if keep == "final" else int(save_every)
+        sm = _per_variant(mass_kg, N, chain.subject.mass_kg) / chain.subject.mass_kg
+        sh = _per_variant(height_m, N, chain.subject.height_m) / chain.subject.height_m
+        ini_q, ini_qd = self.scenario_initial or ({}, {})
+        q0 = np.column_stack([np.radians(_per_variant((initial_deg or {}).get(j), N,
+                                                      ini_q.get(j, 0.0))) for j in chain.joints])
+        qd0 = np.column_stack([np.radians(_per_variant((initial_vel_deg_s or {}).get(j), N,
+                                                       ini_qd.get(j, 0.0)))
+                               for j in chain.joints])
+        P = np.repeat(self.P[None], N, axis=0)
+        for (joint, field), value in (passive or {}).items():
+            P[:, chain.joints.index(joint), _PASSIVE_FIELDS.index(field)] = _per_variant(value, N, 0)
+        D = np.repeat(self.D[None], N, axis=0)
+        for (joint, field), value in (active or {}).items():
+            D[:, chain.joints.index(joint), _ACTIVE_FIELDS.index(field)] = _per_variant(value, N, 0)
+        MU = np.repeat(np.asarray(self.km[10])[None], N, axis=0)
+        for index, value in (muscle or {}).items():
+            MU[:, index] = _per_variant(value, N, 0)
+        ST = np.repeat(np.asarray(self.km[11])[None], N, axis=0)
+        assert MU.shape[1] == MUSCLE_ROW and ST.shape[1] == STIM_ROW
+        X0 = np.empty((N, self.nx))
+        for v in range(N):
+            X0[v] = initial_state(chain, q0[v], qd0[v])
+        nsave = nsteps // every + 2
+        states = np.empty((N, nsave, self.nx))
+        status = np.empty(N, dtype=np.int64)
+        steps = np.empty(N, dtype=np.int64)
+        threads = workers or os.cpu_count() or 1
+        old = numba.get_num_threads()
+        numba.set_num_threads(min(threads, int(numba.config.NUMBA_NUM_THREADS)))
+        start = time.perf_counter()
+        try:
+            for lo in range(0, N, CHUNK):
+                hi = min(N, lo + CHUNK)
+                _run_chunk(solvers.FIXED_STEP.index(solver), self.km, sm[lo:hi], sh[lo:hi],
+                           X0[lo:hi], P[lo:hi], D[lo:hi], MU[lo:hi], ST[lo:hi], 0.0, dt, nsteps,
+                           every, solvers.ENERGY_GROWTH_TOL if energy_check else 0.0,
+                           states[lo:hi], status[lo:hi], steps[lo:hi])
+        finally:
+            numba.set_num_threads(old)
+        wall = time.perf_counter() - start
+        t_steps = np.minimum(np.arange(nsave) * every, nsteps)
+        if nsteps % every == 0:
+            states = states[:, :-1]
+            t_steps = t_steps[:-1]
+        names = np.array([_STATUS[int(s)] for s in status])
+        return BatchResult(t=t_steps * dt, states=states, status=names, steps=steps,
+                           joints=chain.joints, sigma=np.asarray(chain.sigma),
+                           base_rad=float(chain.base_rad), wall_time_s=wall)
+
+
+def _per_variant(value: Any, n: int, default: float) -> np.ndarray:
+    """``value`` as a float array of length n (a scalar or None is broadcast)."""
+    if value is None:
+        return np.full(n, float(default))
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"a per-variant array must have length {n}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("per-variant values must be finite")
+    return arr
+
+
+__all__ = ["Batch", "BatchResult", "CHUNK"]
