@@ -240,7 +240,8 @@ class Batch:
         steps = np.empty(N, dtype=np.int64)
         threads = workers or os.cpu_count() or 1
         old = numba.get_num_threads()
-        numba.set_num_threads(min(threads, int(numba.config.NUMBA_NUM_THREADS)))
+        max_threads = int(getattr(numba.config, "NUMBA_NUM_THREADS"))  # noqa: B009 (not in stubs)
+        numba.set_num_threads(min(threads, max_threads))
         start = time.perf_counter()
         try:
             for lo in range(0, N, CHUNK):
