@@ -145,3 +145,18 @@ def test_pd_tracking_and_recorded_saturation(arm):
     assert sat.any()
     assert np.abs(res2["shoulder_active_torque_n_m"]).max() == pytest.approx(2.0)
     assert res2.extra["torque_limit_hit"]["shoulder"] == pytest.approx(sat.mean())
+
+
+def test_course_underdamped_arm_does_not_blow_up():
+    """The course's 'underdamped' arm grew without bound: an integration artefact. With RK4 the
+    energy account closes and the mechanical energy only decreases (DESIGN.md course error 7)."""
+    import limbsim
+
+    res = limbsim.run("arm-passive-underdamped")
+    assert res.status == "completed"
+    mech = res["kinetic_energy_j"] + res["potential_energy_j"] + res["elastic_energy_j"]
+    total = res["total_energy_j"]
+    # the course sets are stiff (exponents per degree): RK4 at 1 ms keeps the account to 1e-5
+    assert np.abs(total - total[0]).max() < 1e-4 * np.ptp(mech)
+    assert mech[-1] <= mech[0]
+    assert np.abs(np.column_stack([res[f"{j}_deg"] for j in ("shoulder", "elbow", "wrist")])).max() < 180
