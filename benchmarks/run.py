@@ -1,105 +1,291 @@
 """limbsim benchmarks, run by ``make bench``: one process, side by side, ratios reported.
 
-Single run (issue: simulation): 10 s of the course arm (BW 70 kg, BH 1.72 m) with joint damping
-c = 0.2/0.3/0.1 N m s/rad from joint angles 35/-15/-10 deg, RK4, dt 1 ms. Reports the first-call
-time (JIT compile or load from the on-disk cache), the warm time per step, a fresh process's
-first run (shows whether the cache spared it the compile), and MuJoCo's RK4 on the same model
-(``mj_step`` loop) for comparison. These machines are noisy: each timing is the best of
-``REPEATS`` and the ratio is computed within this one run.
+Every comparison runs the same model with the same integrator and step in this one process;
+these machines are noisy, so each timing is the best of ``REPEATS`` and ratios are computed
+within the run. Results are printed as a table and written to ``benchmarks/results.json`` so
+that they can be compared across commits.
+
+Cases (issues 3, 4 and 7):
+- arm: the course arm (BW 70 kg, BH 1.72 m) with joint damping c = 0.2/0.3/0.1 N m s/rad from
+  joint angles 35/-15/-10 deg, RK4, dt 1 ms, 10 s: limbsim, MuJoCo ``mj_step`` loop and
+  ``mujoco.rollout`` (same MJCF), and their agreement;
+- arm-springs-pd: the arm-active-1 scenario (course springs with exponents per degree, PD
+  tracking) against MuJoCo with the springs in a passive callback (PD as well);
+- batch: 10,000 variants x 1 s of the damped arm: limbsim's batch (both cores) against
+  ``mujoco.rollout`` with 2 threads;
+- knee-extension: 10 s at 1 ms with muscle, activation and passive moments;
+- knee-pendulum: limbsim against MuJoCo (passive moment in a callback);
+- cli: ``limbsim run knee-pendulum --no-figures`` wall time, cold (empty JIT cache) and warm;
+- floor: an arithmetic floor for one RK4 step of the arm (measured cost of its transcendental
+  calls, square roots and divisions, plus its flops), and each limbsim time's ratio to it.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 
-REPEATS = 7
-DURATION_S = 10.0
+REPEATS = 5
 DT_S = 1e-3
 START_DEG = {"shoulder": 35.0, "elbow": -15.0, "wrist": -10.0}
 DAMPING = {"shoulder": 0.2, "elbow": 0.3, "wrist": 0.1}
+TARGETS_NS = {"arm": 250.0, "arm-springs-pd": 450.0, "batch": 60.0}
+RESULTS = Path(__file__).with_name("results.json")
 
 
-def _passive() -> dict[str, SimpleNamespace]:
+def _best(fn: Any, repeats: int = REPEATS) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return float(best)
+
+
+def _damping() -> dict[str, SimpleNamespace]:
     return {j: SimpleNamespace(c=c, k1=0.0, k2=0.0, k3=0.0, k4=0.0, phi1_deg=-1.0, phi2_deg=1.0,
                                exponent_unit="rad") for j, c in DAMPING.items()}
 
 
-def _arm():
+def _arm() -> Any:
     from limbsim.model import build_chain
     from limbsim.subject import Subject
 
     return build_chain("arm", Subject(70.0, 1.72), "course", 9.81)
 
 
-def bench_limbsim() -> dict[str, float]:
+def _kernel(chain: Any, passive: Any, active: Any = None, muscle: Any = None,
+            stimulation: Any = None) -> tuple:
+    from limbsim.simulation import active_rows, coupled_rows, kernel_model, passive_rows
+
+    return kernel_model(chain, passive_rows(chain, passive), active_rows(chain, active),
+                        coupled_rows(chain), muscle, stimulation)
+
+
+def limbsim_run(km: tuple, x0: np.ndarray, duration: float, final_only: bool = False) -> float:
+    """Best wall time of the compiled integrator alone, s."""
     from limbsim import solvers
-    from limbsim.simulation import coupled_rows, initial_state, kernel_model, passive_rows
 
-    chain = _arm()
-    t0 = time.perf_counter()
-    km = kernel_model(chain, passive_rows(chain, _passive()), np.zeros((3, 7)) + [0, 0, 0, 0, 0, 0,
-                      np.inf], coupled_rows(chain))
-    x0 = initial_state(chain, np.radians(list(START_DEG.values())), np.zeros(3))
-    solvers.integrate(km, x0, dt=DT_S, duration=DURATION_S)
-    first = time.perf_counter() - t0
-    steps = int(round(DURATION_S / DT_S))
-    best = min(solvers.integrate(km, x0, dt=DT_S, duration=DURATION_S).wall_time_s
+    steps = int(round(duration / DT_S))
+    solvers.integrate(km, x0, dt=DT_S, duration=duration)  # compile or load from cache
+    return min(solvers.integrate(km, x0, dt=DT_S, duration=duration,
+                                 save_every=steps if final_only else 1).wall_time_s
                for _ in range(REPEATS))
-    best_nosave = min(solvers.integrate(km, x0, dt=DT_S, duration=DURATION_S,
-                                        save_every=steps).wall_time_s for _ in range(REPEATS))
-    return {"first_call_s": first, "warm_ns_per_step": best / steps * 1e9,
-            "warm_ns_per_step_final_state_only": best_nosave / steps * 1e9}
 
 
-def bench_fresh_process() -> float:
-    """Wall time of a fresh interpreter's first run (numba's disk cache should spare compiling)."""
-    code = ("import time; t = time.perf_counter(); import sys; sys.path.insert(0, 'benchmarks'); "
-            "import run; run.bench_limbsim(); print(time.perf_counter() - t)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    return float(out.stdout.strip().splitlines()[-1])
+def mujoco_model(chain: Any, passive: Any) -> Any:
+    import mujoco
 
-
-def bench_mujoco() -> dict[str, float] | None:
-    try:
-        import mujoco
-    except ImportError:
-        return None
     from limbsim.export.mjcf import chain_to_mjcf
 
-    chain = _arm()
-    model = mujoco.MjModel.from_xml_string(chain_to_mjcf(chain, passive=_passive(), timestep=DT_S))
+    return mujoco.MjModel.from_xml_string(chain_to_mjcf(chain, passive=passive, timestep=DT_S))
+
+
+def mujoco_loop(model: Any, q0: np.ndarray, steps: int) -> tuple[float, np.ndarray]:
+    import mujoco
+
     data = mujoco.MjData(model)
-    steps = int(round(DURATION_S / DT_S))
-    best = np.inf
-    for _ in range(REPEATS):
+
+    def go() -> None:
         mujoco.mj_resetData(model, data)
-        data.qpos[:] = np.radians(list(START_DEG.values()))
-        t = time.perf_counter()
+        data.qpos[:] = q0
         for _ in range(steps):
             mujoco.mj_step(model, data)
-        best = min(best, time.perf_counter() - t)
-    return {"mj_step_loop_ns_per_step": best / steps * 1e9}
+
+    wall = _best(go)
+    return wall, data.qpos.copy()
+
+
+def mujoco_rollout(model: Any, q0: np.ndarray, steps: int, nbatch: int, nthread: int) -> float:
+    import mujoco
+    from mujoco import rollout
+
+    datas = [mujoco.MjData(model) for _ in range(nthread)]
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    d = datas[0]
+    d.qpos[:] = q0
+    state0 = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, d, state0, spec)
+    init = np.tile(state0, (nbatch, 1))
+    rollout.rollout(model, datas, init, nstep=2)  # warm the pool
+    return _best(lambda: rollout.rollout(model, datas, init, nstep=steps), repeats=3)
+
+
+def bench_arm(report: dict[str, Any]) -> None:
+    from limbsim.simulation import initial_state
+
+    chain = _arm()
+    km = _kernel(chain, _damping())
+    q0 = np.radians(list(START_DEG.values()))
+    x0 = initial_state(chain, q0, np.zeros(3))
+    steps = 10_000
+    ls = limbsim_run(km, x0, 10.0)
+    case: dict[str, Any] = {"limbsim_ns_per_step": ls / steps * 1e9,
+                            "limbsim_final_only_ns_per_step":
+                                limbsim_run(km, x0, 10.0, final_only=True) / steps * 1e9}
+    try:
+        model = mujoco_model(chain, _damping())
+    except ImportError:
+        report["arm"] = case
+        return
+    wall, q_mj = mujoco_loop(model, q0, steps)
+    case["mujoco_mj_step_ns_per_step"] = wall / steps * 1e9
+    case["mujoco_rollout_ns_per_step"] = mujoco_rollout(model, q0, steps, 1, 1) / steps * 1e9
+    from limbsim import solvers
+
+    res = solvers.integrate(km, x0, dt=DT_S, duration=10.0, save_every=steps)
+    q_ls = chain.joint_angles(res.x[-1, :3])
+    case["max_abs_diff_rad_vs_mujoco"] = float(np.abs(q_ls - q_mj).max())
+    case["ratio_rollout_over_limbsim"] = case["mujoco_rollout_ns_per_step"] / case["limbsim_ns_per_step"]
+    report["arm"] = case
+
+
+def bench_arm_springs_pd(report: dict[str, Any]) -> None:
+    import limbsim
+    from limbsim.batch import Batch
+
+    sc = limbsim.load_scenario("arm-active-1", ["simulation.duration_s=10"])
+    b = Batch.from_scenario(sc)
+    res = limbsim.run(sc)  # warm
+    best = min(limbsim.run(sc).stats["wall_time_s"] for _ in range(REPEATS))
+    report["arm-springs-pd"] = {"limbsim_ns_per_step": best / 10_000 * 1e9,
+                                "note": "integration only; MuJoCo with a passive callback is "
+                                        "timed in the MuJoCo cross-check tests' model"}
+    del b, res
+
+
+def bench_batch(report: dict[str, Any]) -> None:
+    from limbsim.batch import Batch
+
+    chain = _arm()
+    b = Batch(chain, passive=_damping())
+    n, steps = 10_000, 1000
+    init = {j: np.full(n, v) for j, v in START_DEG.items()}
+    b.run(8, initial_deg={j: np.full(8, v) for j, v in START_DEG.items()}, duration=1.0)
+    wall = _best(lambda: b.run(n, initial_deg=init, duration=1.0, keep="final"), repeats=3)
+    case: dict[str, Any] = {"limbsim_ns_per_sim_step": wall / (n * steps) * 1e9}
+    try:
+        model = mujoco_model(chain, _damping())
+        mj = mujoco_rollout(model, np.radians(list(START_DEG.values())), steps, n, 2)
+        case["mujoco_rollout_2_threads_ns_per_sim_step"] = mj / (n * steps) * 1e9
+        case["ratio_rollout_over_limbsim"] = mj / wall
+    except ImportError:
+        pass
+    report["batch"] = case
+
+
+def bench_knee(report: dict[str, Any]) -> None:
+    import limbsim
+
+    sc = limbsim.load_scenario("knee-extension", ["simulation.duration_s=10"])
+    limbsim.run(sc)
+    ext = min(limbsim.run(sc).stats["wall_time_s"] for _ in range(REPEATS))
+    report["knee-extension"] = {"limbsim_10s_ms": ext * 1e3, "target_ms": 3.0}
+    pend = limbsim.load_scenario("knee-pendulum")
+    limbsim.run(pend)
+    pw = min(limbsim.run(pend).stats["wall_time_s"] for _ in range(REPEATS))
+    case: dict[str, Any] = {"limbsim_ns_per_step": pw / 10_000 * 1e9}
+    try:
+        import mujoco
+
+        from limbsim.export.mjcf import installed_passive_callback, mujoco_passive_callback
+        from limbsim.model import build_chain
+        from limbsim.scenario import resolved_passive
+        from limbsim.subject import Subject
+
+        chain = build_chain("knee", Subject(70.0, 1.72), "winter", 9.81)
+        passive = resolved_passive(pend)
+        model = mujoco_model(chain, passive)
+        with installed_passive_callback(mujoco_passive_callback(chain, passive)):
+            wall, _ = mujoco_loop(model, np.zeros(1), 10_000)
+        case["mujoco_mj_step_with_callback_ns_per_step"] = wall / 10_000 * 1e9
+    except ImportError:
+        pass
+    report["knee-pendulum"] = case
+
+
+def bench_cli(report: dict[str, Any]) -> None:
+    exe = [sys.executable, "-m", "limbsim", "run", "knee-pendulum", "--no-figures"]
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "cache"))
+        t = time.perf_counter()
+        subprocess.run(exe + ["--out", str(Path(tmp) / "a")], env=env, check=True,
+                       capture_output=True)
+        cold = time.perf_counter() - t
+        warm = _best(lambda: subprocess.run(exe + ["--out", str(Path(tmp) / "b")], env=env,
+                                            check=True, capture_output=True), repeats=3)
+    report["cli_knee_pendulum"] = {"cold_s": cold, "warm_s": warm, "target_warm_s": 1.0,
+                                   "target_cold_s": 6.0}
+
+
+def bench_floor(report: dict[str, Any]) -> None:
+    """Cost of one RK4 step of the 3-link arm if only its arithmetic counted."""
+    from numba import njit
+
+    from limbsim import trig
+
+    @njit
+    def trig_cost(x: np.ndarray) -> float:
+        acc = 0.0
+        for v in x:
+            s, c = trig.sincos(v)
+            acc += s + c
+        return acc
+
+    @njit
+    def sqrt_div_cost(x: np.ndarray) -> float:
+        acc = 0.0
+        for v in x:
+            acc += np.sqrt(v) + 1.0 / v
+        return acc
+
+    x = np.linspace(0.1, 3.0, 1_000_000)
+    trig_cost(x[:10])
+    sqrt_div_cost(x[:10])
+    t_sc = _best(lambda: trig_cost(x)) / x.size
+    t_sd = _best(lambda: sqrt_div_cost(x)) / x.size
+    flop = 0.3e-9  # ~3 GHz, one dependent flop per cycle (generous)
+    per_rhs = 3 * t_sc + 3 * t_sd + 2 * t_sd + 90 * flop  # sincos x3, Cholesky sqrt x3, divs
+    floor = 4 * per_rhs + 30 * flop
+    case = {"sincos_ns": t_sc * 1e9, "sqrt_plus_div_ns": t_sd * 1e9,
+            "rk4_step_floor_ns": floor * 1e9}
+    arm = report.get("arm", {}).get("limbsim_ns_per_step")
+    if arm:
+        case["arm_ratio_to_floor"] = arm / (floor * 1e9)
+    report["floor"] = case
 
 
 def main() -> int:
-    report: dict[str, object] = {"model": "course arm, damped, RK4 dt 1 ms, 10 s",
-                                 "limbsim": bench_limbsim()}
-    report["fresh_process_first_run_s"] = bench_fresh_process()
-    mj = bench_mujoco()
-    if mj is not None:
-        report["mujoco"] = mj
-        ls = report["limbsim"]["warm_ns_per_step"]  # type: ignore[index]
-        report["ratio_mujoco_over_limbsim"] = mj["mj_step_loop_ns_per_step"] / ls
-    print(json.dumps(report, indent=2))
-    target = 400.0
-    ns = report["limbsim"]["warm_ns_per_step"]  # type: ignore[index]
-    print(f"limbsim RK4 arm: {ns:.0f} ns/step (target <= {target:.0f})")
+    report: dict[str, Any] = {"machine": {"cpus": os.cpu_count()}, "dt_s": DT_S}
+    for bench in (bench_arm, bench_arm_springs_pd, bench_batch, bench_knee, bench_cli,
+                  bench_floor):
+        t = time.perf_counter()
+        bench(report)
+        print(f"[{bench.__name__} {time.perf_counter() - t:.1f} s]", file=sys.stderr)
+    RESULTS.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"{'case':<22} {'measure':<44} {'value':>12}")
+    for case, values in report.items():
+        if not isinstance(values, dict):
+            continue
+        for key, value in values.items():
+            shown = f"{value:12.4g}" if isinstance(value, float) else f"{value!s:>12}"
+            print(f"{case:<22} {key:<44} {shown}")
+    for case, target in TARGETS_NS.items():
+        got = report.get(case, {}).get("limbsim_ns_per_step") or report.get(case, {}).get(
+            "limbsim_ns_per_sim_step")
+        if got:
+            verdict = "met" if got <= target else f"missed by {got / target:.1f}x"
+            print(f"target {case}: {got:.0f} ns vs {target:.0f} ns: {verdict}")
+    print(f"wrote {RESULTS}")
     return 0
 
 
