@@ -195,8 +195,6 @@ def bench_knee(report: dict[str, Any]) -> None:
     pw = min(limbsim.run(pend).stats["wall_time_s"] for _ in range(REPEATS))
     case: dict[str, Any] = {"limbsim_ns_per_step": pw / 10_000 * 1e9}
     try:
-        import mujoco
-
         from limbsim.export.mjcf import installed_passive_callback, mujoco_passive_callback
         from limbsim.model import build_chain
         from limbsim.scenario import resolved_passive
