@@ -30,5 +30,9 @@ test: lint
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 
+# docs/validation.md: every cross-check (OpenSim, MuJoCo, literature, seeds); fails on a violation.
+validate: $(STAMP)
+	$(BIN)/python -m limbsim.validate --out docs/validation.md
+
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

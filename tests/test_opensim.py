@@ -1,0 +1,421 @@
+"""limbsim against OpenSim: the exported .osim has the same bodies, COMs, inertias, mass matrix,
+passive moments and 5 s trajectories (limbsim RK4 at dt 1e-4 against OpenSim's Manager at
+accuracy 1e-10, to 1e-8 rad) as limbsim's closed-form chain, in clinical joint angles; trajectory
+files (.sto) load as states of the exported model; ``limbsim export`` writes files both peers load.
+
+The OpenSim tests skip when ``opensim`` cannot be imported; the export tests that need only MuJoCo
+or nothing run regardless. The comparisons use the cases of :mod:`limbsim.validate`, the same ones
+``make validate`` tabulates in docs/validation.md.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from limbsim.cli import main as cli_main
+from limbsim.errors import InputError
+from limbsim.export.cli_export import export_file
+from limbsim.export.osim import LONG_AXIS_INERTIA_RATIO, chain_to_osim, passive_expression
+from limbsim.export.storage import speed_label, value_label, write_sto
+from limbsim.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
+from limbsim.simulation import run
+from limbsim.validate import (
+    CASE_NAMES,
+    CHAOTIC_LEG_START_DEG,
+    DT_S,
+    DURATION_S,
+    OPENSIM_ACCURACY,
+    OPENSIM_ANGLE_TOL_RAD,
+    OPENSIM_ENERGY_DRIFT_REL_TOL,
+    OPENSIM_EVERY,
+    MuJoCoPeer,
+    OpenSimPeer,
+    chain_of,
+    energy_scale,
+    joint_mass_matrix,
+    limbsim_trajectory,
+    make_case,
+    random_configurations,
+)
+
+#: The chains of the issue: the knee (course and Winter segments), the arm and the leg.
+CHAINS = [("knee", "course"), ("knee", "winter"), ("arm", "course"), ("leg", "winter")]
+PASSIVE = {"knee": DAVY_AUDU_1987, "leg": DAVY_AUDU_1987, "arm": COURSE_ARM_PASSIVE_NORMAL}
+
+
+@pytest.fixture(scope="module")
+def osim() -> Any:
+    """The opensim module (test skipped without it), log file off, console at 'warn'."""
+    pytest.importorskip("opensim")
+    from limbsim.validate import import_opensim
+
+    return import_opensim()
+
+
+def peer(kind: str, table: str, passive: Any = None) -> OpenSimPeer:
+    return OpenSimPeer(chain_of(kind, table), passive)
+
+
+def grid(duration: float = DURATION_S) -> np.ndarray:
+    return np.arange(0, int(round(duration / DT_S)) + 1, OPENSIM_EVERY) * DT_S
+
+
+# -- the model file ------------------------------------------------------------------------------
+@pytest.mark.parametrize(("kind", "table"), CHAINS)
+def test_file_loads_without_warnings(osim: Any, kind: str, table: str, tmp_path: Path) -> None:
+    """No warning while loading and initializing (with every passive force); the sink does
+    capture OpenSim's log (its info messages appear at level info)."""
+    p = peer(kind, table, PASSIVE[kind])
+    assert p.warnings == ""
+    path = tmp_path / "model.osim"
+    path.write_text(chain_to_osim(chain_of(kind, table), passive=PASSIVE[kind]))
+    sink = osim.StringLogSink()
+    osim.Logger.addSink(sink)
+    osim.Logger.setLevelString("info")
+    try:
+        osim.Model(str(path)).initSystem()
+    finally:
+        osim.Logger.removeSink(sink)
+        osim.Logger.setLevelString("warn")
+    assert "Loaded model" in sink.getString()
+
+
+def test_no_log_file_in_the_working_directory(osim: Any, tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    OpenSimPeer(chain_of("knee", "winter"), DAVY_AUDU_1987)
+    assert not (tmp_path / "opensim.log").exists()
+
+
+@pytest.mark.parametrize(("kind", "table"), CHAINS)
+def test_bodies_joints_and_forces_match_the_chain(osim: Any, kind: str, table: str) -> None:
+    """Masses, mass centers (body frame), inertias about the mass center, pin joints whose
+    coordinates are named after the joints, gravity, and one passive force per joint."""
+    chain = chain_of(kind, table)
+    p = peer(kind, table, PASSIVE[kind])
+    model = p.model
+    assert model.getBodySet().getSize() == chain.n
+    assert model.getJointSet().getSize() == chain.n
+    assert model.getCoordinateSet().getSize() == chain.n
+    gravity = model.getGravity()
+    assert [gravity.get(i) for i in range(3)] == [0.0, -chain.gravity_m_s2, 0.0]
+    for i, (seg, joint) in enumerate(zip(chain.segments, chain.joints, strict=True)):
+        body = model.getBodySet().get(seg.name)
+        assert body.getMass() == seg.mass_kg
+        com = body.getMassCenter()
+        assert [com.get(k) for k in range(3)] == [seg.com_offset_m, -seg.com_m, 0.0]
+        inertia = body.getInertia()
+        moments = inertia.getMoments()
+        products = inertia.getProducts()
+        assert [moments.get(k) for k in range(3)] == pytest.approx(
+            [seg.inertia_kg_m2, LONG_AXIS_INERTIA_RATIO * seg.inertia_kg_m2, seg.inertia_kg_m2],
+            rel=1e-15)
+        assert [products.get(k) for k in range(3)] == [0.0, 0.0, 0.0]
+        j = model.getJointSet().get(joint)
+        assert j.getConcreteClassName() == "PinJoint"
+        assert j.numCoordinates() == 1 and j.get_coordinates(0).getName() == joint
+        assert p.coordinates[i].getName() == joint
+        assert not p.coordinates[i].get_clamped() and not p.coordinates[i].get_locked()
+    forces = model.getForceSet()
+    assert [forces.get(i).getName() for i in range(forces.getSize())] == [
+        f"{j}_passive" for j in chain.joints]
+    assert all(forces.get(i).getConcreteClassName() == "ExpressionBasedCoordinateForce"
+               for i in range(forces.getSize()))
+
+
+@pytest.mark.parametrize(("kind", "table"), CHAINS)
+def test_com_positions_and_coordinate_convention(osim: Any, kind: str, table: str) -> None:
+    """Ground COM positions (x, y) equal chain.com_positions(theta(q)) with coordinates = q, and
+    z = 0: base orientation, pin-axis signs (knee flexion positive) and the foot's offset COM."""
+    chain = chain_of(kind, table)
+    p = peer(kind, table)
+    for q in random_configurations(chain, seed=1):
+        got = p.com_positions(q)
+        np.testing.assert_allclose(got[:, :2], chain.com_positions(chain.segment_angles(q)),
+                                   rtol=0, atol=1e-15)
+        np.testing.assert_allclose(got[:, 2], 0.0, atol=1e-15)  # sin(pi) of the knee flip
+
+
+def test_seated_knee_zero_is_horizontal_and_half_pi_hangs(osim: Any) -> None:
+    """The seated knee's coordinate is the clinical knee angle: 0 points the shank anterior
+    (horizontal), pi/2 hangs it, and flexion beyond pi/2 swings it posterior."""
+    chain = chain_of("knee", "winter")
+    seg = chain.segments[0]
+    p = peer("knee", "winter")
+    np.testing.assert_allclose(p.com_positions([0.0])[0], [seg.com_m, 0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(p.com_positions([math.pi / 2])[0], [0.0, -seg.com_m, 0.0],
+                               atol=1e-15)
+    assert p.com_positions([2.0])[0][0] < 0.0
+
+
+@pytest.mark.parametrize(("kind", "table"), CHAINS)
+def test_mass_matrix_in_joint_coordinates(osim: Any, kind: str, table: str) -> None:
+    """calcM (after realizing Position) equals J^-T M(theta) J^-1 to 1e-12 relative."""
+    chain = chain_of(kind, table)
+    p = peer(kind, table)
+    for q in random_configurations(chain, seed=2):
+        expected = joint_mass_matrix(chain, q)
+        got = p.mass_matrix(q)
+        assert np.abs(got - expected).max() <= 1e-12 * np.abs(expected).max(), (got, expected)
+
+
+@pytest.mark.parametrize("kind", ["knee", "arm", "leg"])
+def test_passive_force_equals_passive_params(osim: Any, kind: str) -> None:
+    """The ExpressionBasedCoordinateForce of each joint is PassiveParams.moment(q, qdot), also for
+    the course arm set's exponents per degree."""
+    table = "winter"
+    chain = chain_of(kind, table)
+    p = peer(kind, table, PASSIVE[kind])
+    forces = p.model.getForceSet()
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        q = rng.uniform(-0.5, 2.0, chain.n)
+        qd = rng.uniform(-3.0, 3.0, chain.n)
+        p.set_state(q, qd)
+        p.model.realizeVelocity(p.state)
+        for i, joint in enumerate(chain.joints):
+            force = osim.ExpressionBasedCoordinateForce.safeDownCast(forces.get(f"{joint}_passive"))
+            expected = float(PASSIVE[kind][joint].moment(q[i], qd[i]))
+            assert force.calcExpressionForce(p.state) == pytest.approx(expected, rel=1e-12,
+                                                                       abs=1e-12)
+
+
+def test_passive_expression_text() -> None:
+    """No whitespace (OpenSim forbids it), negative numbers parenthesized, zero terms left out."""
+    text = passive_expression(1.0, 2.0, 5.0, 9.0, 5.0, -0.5236, 0.3491)
+    assert " " not in text
+    assert text == "-(1.0)*qdot+(2.0)*exp(-(5.0)*(q-(-0.5236)))-(9.0)*exp(-(5.0)*((0.3491)-q))"
+    assert passive_expression(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0) == "0"
+    assert passive_expression(0.0, 3.0, 1.0, 0.0, 1.0, 0.0, 1.0) == "(3.0)*exp(-(1.0)*(q-(0.0)))"
+
+
+def test_no_force_without_passive_parameters() -> None:
+    text = chain_to_osim(chain_of("leg", "winter"))
+    assert "ExpressionBasedCoordinateForce" not in text
+    assert "CoordinateLimitForce" not in text
+
+
+def test_bad_defaults_are_input_errors() -> None:
+    chain = chain_of("arm", "course")
+    with pytest.raises(InputError) as err:
+        chain_to_osim(chain, default_q_rad=[0.0, 1.0])
+    assert err.value.field == "default_q_rad"
+    with pytest.raises(InputError):
+        chain_to_osim(chain, default_qd_rad_s=[0.0, math.nan, 0.0])
+
+
+# -- simulation ------------------------------------------------------------------------------------
+@pytest.mark.parametrize("case_name", CASE_NAMES)
+@pytest.mark.parametrize(("kind", "table"), CHAINS)
+def test_trajectory_matches_opensim(osim: Any, kind: str, table: str, case_name: str) -> None:
+    """5 s from rest, limbsim RK4 (dt 1e-4) against OpenSim's Manager (accuracy 1e-10), read at
+    every 10 ms: joint angles within 1e-8 rad, the mechanical energy T + V (calcKineticEnergy +
+    calcPotentialEnergy) within 1e-8 of the energy scale, and conserved without damping."""
+    case = make_case(kind, table, case_name)
+    assert case.opensim_accuracy == OPENSIM_ACCURACY
+    chain = chain_of(kind, table)
+    ours = limbsim_trajectory(case)
+    assert np.ptp(ours.q, axis=0).min() > 0.1  # every joint actually moved
+    q0 = np.radians([case.start_deg[j] for j in chain.joints])
+    theirs = peer(kind, table, case.passive).trajectory(q0, grid())
+    ours10 = ours.every(OPENSIM_EVERY)
+    np.testing.assert_array_equal(ours10.t, theirs.t)
+    assert np.abs(ours10.q - theirs.q).max() <= OPENSIM_ANGLE_TOL_RAD
+    scale = energy_scale(ours, chain)
+    assert np.abs(ours10.energy - theirs.energy).max() <= OPENSIM_ANGLE_TOL_RAD * scale
+    if case_name == "free":
+        assert np.abs(theirs.energy - theirs.energy[0]).max() <= OPENSIM_ENERGY_DRIFT_REL_TOL * scale
+        assert np.abs(ours.energy - ours.energy[0]).max() <= 1e-10 * scale
+    else:
+        assert theirs.energy[-1] < theirs.energy[0]  # the damping dissipated energy
+
+
+def test_chaotic_leg_converges_with_opensim_accuracy(osim: Any) -> None:
+    """The undamped leg from hip 40, knee 30, ankle 10 deg is chaotic: there OpenSim's own error
+    at accuracy 1e-10 exceeds 1e-8 rad, and it shrinks a hundredfold at 1e-13 (towards limbsim)."""
+    from dataclasses import replace
+
+    case = replace(make_case("leg", "winter", "free"), start_deg=CHAOTIC_LEG_START_DEG)
+    chain = chain_of("leg", "winter")
+    ours = limbsim_trajectory(case).every(OPENSIM_EVERY)
+    q0 = np.radians([case.start_deg[j] for j in chain.joints])
+    p = peer("leg", "winter")
+    coarse = np.abs(ours.q - p.trajectory(q0, grid(), accuracy=1e-10).q).max()
+    fine = np.abs(ours.q - p.trajectory(q0, grid(), accuracy=1e-13).q).max()
+    assert coarse > OPENSIM_ANGLE_TOL_RAD
+    assert fine < coarse / 100 and fine <= OPENSIM_ANGLE_TOL_RAD
+
+
+# -- trajectory files --------------------------------------------------------------------------------
+def test_sto_loads_as_storage_table_and_states(osim: Any, tmp_path: Path) -> None:
+    """write_sto: time first, inDegrees=yes, the exported coordinates' state paths; Storage and
+    TimeSeriesTable read it; converted to radians it is a StatesTrajectory of the exported model
+    with limbsim's angles and speeds."""
+    res = run("arm-passive-normal", ["simulation.duration_s=0.2"])
+    path = write_sto(res, tmp_path / "trajectory.sto")
+    joints = res.joints
+    labels = ["time"] + [value_label(j) for j in joints] + [speed_label(j) for j in joints]
+    assert path.read_text().splitlines()[6].split("\t") == labels
+
+    sto = osim.Storage(str(path))
+    got = sto.getColumnLabels()
+    assert [got.get(i) for i in range(got.getSize())] == labels
+    assert sto.isInDegrees()
+    assert sto.getSize() == res.t.shape[0]
+
+    table = osim.TimeSeriesTable(str(path))
+    assert list(table.getColumnLabels()) == labels[1:]
+    assert table.getTableMetaDataAsString("inDegrees") == "yes"
+    np.testing.assert_allclose(np.array(table.getIndependentColumn()), res.t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(table.getDependentColumn(value_label("elbow")).to_numpy(),
+                               res["elbow_deg"], rtol=1e-11, atol=1e-9)
+
+    from limbsim.scenario import load_scenario, resolved_passive
+
+    sc = load_scenario("arm-passive-normal")
+    p = OpenSimPeer(chain_of("arm", "course"), resolved_passive(sc))
+    for i, joint in enumerate(joints):
+        assert sto.getStateIndex(f"/jointset/{joint}/{joint}/value") == i
+        assert sto.getStateIndex(f"/jointset/{joint}/{joint}/speed") == len(joints) + i
+    p.model.getSimbodyEngine().convertDegreesToRadians(sto)
+    states = osim.StatesTrajectory.createFromStatesStorage(p.model, sto)
+    assert states.getSize() == res.t.shape[0]
+    k = res.t.shape[0] // 2
+    state = states.get(k)
+    assert state.getTime() == pytest.approx(res.t[k], abs=1e-12)
+    for c, joint in zip(p.coordinates, joints, strict=True):
+        assert c.getValue(state) == pytest.approx(math.radians(res[f"{joint}_deg"][k]),
+                                                  rel=1e-10, abs=1e-12)
+        assert c.getSpeedValue(state) == pytest.approx(
+            math.radians(res[f"{joint}_vel_deg_s"][k]), rel=1e-10, abs=1e-12)
+
+
+def test_sto_has_no_negative_zero(tmp_path: Path) -> None:
+    res = run("knee-pendulum", ["simulation.duration_s=0.01"])
+    text = write_sto(res, tmp_path / "t.sto").read_text()
+    assert "\t-0\t" not in text and "\t-0\n" not in text
+
+
+# -- limbsim export -----------------------------------------------------------------------------------
+def test_export_scenario_to_osim_carries_passive_and_initial_state(osim: Any, tmp_path: Path
+                                                                   ) -> None:
+    """limbsim export SCENARIO --format osim: the coordinates default to the scenario's initial
+    state and the passive force is the scenario's (Davy & Audu knee with c = 0.4)."""
+    out = tmp_path / "pendulum.osim"
+    assert cli_main(["export", "knee-pendulum", "--format", "osim", "--out", str(out)]) == 0
+    sink = osim.StringLogSink()
+    osim.Logger.addSink(sink)
+    try:
+        model = osim.Model(str(out))
+        state = model.initSystem()
+    finally:
+        osim.Logger.removeSink(sink)
+    assert sink.getString() == ""
+    coord = model.getCoordinateSet().get("knee")
+    assert coord.getValue(state) == 0.0
+    force = osim.ExpressionBasedCoordinateForce.safeDownCast(model.getForceSet().get("knee_passive"))
+    coord.setValue(state, 0.7)
+    coord.setSpeedValue(state, 1.5)
+    model.realizeVelocity(state)
+    from limbsim.scenario import load_scenario, resolved_passive
+
+    params = resolved_passive(load_scenario("knee-pendulum"))["knee"]
+    assert params is not None and params.c == 0.4
+    assert force.calcExpressionForce(state) == pytest.approx(float(params.moment(0.7, 1.5)),
+                                                             rel=1e-12)
+
+    out2 = tmp_path / "arm.osim"
+    assert cli_main(["export", "arm-passive-normal", "--out", str(out2)]) == 0
+    model2 = osim.Model(str(out2))
+    state2 = model2.initSystem()
+    assert model2.getCoordinateSet().get("elbow").getValue(state2) == pytest.approx(
+        math.radians(20.0), rel=1e-15)
+
+
+def test_export_model_kind_to_both_formats(tmp_path: Path, capfd: pytest.CaptureFixture[str]
+                                           ) -> None:
+    """limbsim export MODEL: the MJCF loads from its path in MuJoCo, silently, with the chain's
+    masses; the .osim (format from the suffix) is OpenSim XML with one body per segment."""
+    mujoco = pytest.importorskip("mujoco")
+    xml = tmp_path / "leg.xml"
+    assert cli_main(["export", "leg", "--height", "1.8", "--mass", "80", "--segments", "winter",
+                     "--format", "mjcf", "--out", str(xml)]) == 0
+    assert capfd.readouterr().err == ""
+    model = mujoco.MjModel.from_xml_path(str(xml))
+    assert capfd.readouterr() == ("", "")
+    from limbsim.model import build_chain
+    from limbsim.subject import Subject
+
+    chain = build_chain("leg", Subject(80.0, 1.8), "winter", 9.81)
+    assert [model.body(s.name).mass[0] for s in chain.segments] == [s.mass_kg for s in chain.segments]
+    osim_path = tmp_path / "sub" / "leg.osim"
+    report = export_file("leg", None, osim_path, height_m=1.8, mass_kg=80.0)
+    assert report.fmt == "osim" and report.path == osim_path and osim_path.is_file()
+    assert osim_path.read_text().count("<Body ") == 3
+
+
+def test_export_scenario_to_mjcf_keeps_initial_state_and_notes(tmp_path: Path) -> None:
+    """A scenario with a muscle: MJCF with the dt, the passive damping, an 'initial' keyframe and
+    a comment naming what was not exported; the same simulation as limbsim over 0.2 s."""
+    mujoco = pytest.importorskip("mujoco")
+    out = tmp_path / "ext.xml"
+    report = export_file("knee-extension", "mjcf", out)
+    assert any("muscle" in n for n in report.not_exported)
+    assert any("stimulation" in n for n in report.not_exported)
+    text = out.read_text()
+    assert "not exported" in text and "<keyframe>" in text
+    model = mujoco.MjModel.from_xml_path(str(out))
+    assert model.opt.timestep == 1e-3
+    assert model.nkey == 1
+    np.testing.assert_allclose(model.key_qpos[0], [math.radians(90.0)], rtol=1e-15)
+    assert model.dof_damping[0] == DAVY_AUDU_1987["knee"].c
+    # the pendulum scenario exported and stepped in MuJoCo is limbsim's run
+    out2 = tmp_path / "pend.xml"
+    export_file("arm-passive-normal", None, out2)
+    from limbsim.scenario import load_scenario, resolved_passive
+
+    sc = load_scenario("arm-passive-normal", ["simulation.duration_s=0.2"])
+    chain = chain_of("arm", "course")
+    peer_mj = MuJoCoPeer(chain, resolved_passive(sc), dt=sc.simulation.dt_s)
+    m2 = mujoco.MjModel.from_xml_path(str(out2))
+    np.testing.assert_allclose(m2.key_qpos[0], np.radians([35.0, 20.0, 10.0]), rtol=1e-15)
+    theirs = peer_mj.trajectory(m2.key_qpos[0], int(round(0.2 / sc.simulation.dt_s)))
+    res = run(sc)
+    ours = np.radians(np.column_stack([res[f"{j}_deg"] for j in chain.joints]))
+    assert np.abs(ours - theirs.q).max() <= 1e-12
+
+
+def test_export_refuses_the_spherical_knee(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                           ) -> None:
+    out = tmp_path / "x.osim"
+    code = cli_main(["export", "knee-spherical", "--height", "1.72", "--mass", "70", "--out",
+                     str(out)])
+    assert code == 2 and not out.exists()
+    err = capsys.readouterr().err
+    assert "knee-spherical" in err and "ball joint" in err and err.count("\n") == 1
+    with pytest.raises(InputError) as exc:
+        export_file("knee-spherical-swing", "mjcf", out)
+    assert exc.value.field == "scenario.model"
+
+
+@pytest.mark.parametrize(("argv", "field"), [
+    (["knee", "--mass", "70", "--out", "k.osim"], "--height"),
+    (["knee-pendulum", "--height", "1.8", "--out", "k.osim"], "--height"),
+    (["arm", "--height", "1.72", "--mass", "70", "--out", "a.txt"], "--format"),
+    (["arm", "--height", "172", "--mass", "70", "--out", "a.osim"], "--height"),
+    (["no-such-scenario", "--out", "a.osim"], "MODEL_OR_SCENARIO"),
+    (["knee", "--height", "1.72", "--mass", "70", "--set", "x=1", "--out", "k.osim"], "--set"),
+])
+def test_export_input_errors_name_the_option(argv: list[str], field: str, tmp_path: Path,
+                                             monkeypatch: pytest.MonkeyPatch,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert cli_main(["export", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"limbsim: error: {field} = ")
+    assert not list(tmp_path.iterdir())
