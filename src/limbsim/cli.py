@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import Any, NoReturn
 
 from limbsim.errors import InputError, LimbsimError
+from limbsim.export import cli_export  # standard library only at import; see its docstring
 
 PROG = "limbsim"
 
@@ -338,6 +339,85 @@ def _run_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_gui_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--host", default="127.0.0.1", metavar="HOST",
+                   help="address to listen on (default 127.0.0.1, this machine only; the app has "
+                        "no authentication)")
+    p.add_argument("--port", type=int, default=8050, metavar="PORT",
+                   help="TCP port (default 8050)")
+    p.add_argument("--open", action="store_true", help="open the page in the web browser")
+
+
+def _run_gui(args: argparse.Namespace) -> int:
+    """``limbsim gui``: serve the browser app until Ctrl+C."""
+    from limbsim.app import serve
+
+    serve(args.host, args.port, open_browser=args.open)
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# limbsim fit, sweep (limbsim.fit, limbsim.sweep)
+# --------------------------------------------------------------------------------------------
+def _add_fit_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("what", choices=("pendulum",), metavar="pendulum",
+                   help="the test to fit: 'pendulum' (the Wartenberg pendulum test)")
+    p.add_argument("file", metavar="DATA.csv",
+                   help="a CSV with a time_s column (the first sample is the release) and a knee "
+                        "flexion column (deg, or rad if its name ends in _rad), any sampling rate")
+    p.add_argument("--height", type=float, required=True, metavar="M",
+                   help="body height in metres, e.g. 1.72")
+    p.add_argument("--mass", type=float, required=True, metavar="KG",
+                   help="body mass in kilograms, e.g. 70")
+    p.add_argument("--segments", default="winter", metavar="TABLE",
+                   help=f"anthropometric table (available: {_table_names()}; default: winter)")
+    p.add_argument("--fit", default="c,k1,k3", metavar="LIST",
+                   help="passive parameters to fit, among c, k1, k2, k3, k4, phi1_deg, phi2_deg, "
+                        "initial_deg (default: c,k1,k3; the release angle is fitted too unless "
+                        "--initial-deg fixes it)")
+    p.add_argument("--initial-deg", type=float, default=None, metavar="DEG",
+                   help="fix the release angle (deg) instead of fitting it")
+    p.add_argument("--base", default="knee-pendulum", metavar="SCENARIO",
+                   help="the base knee scenario whose subject is replaced (default: knee-pendulum)")
+    p.add_argument("--angle-column", default=None, metavar="NAME",
+                   help="the angle column (default: knee_deg, or the only other column)")
+    p.add_argument("--starts", type=int, default=16, metavar="N",
+                   help="starting points simulated before refining the best (default 16)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write fit.json, fitted_scenario.toml, fit_trace.csv and fit.png here")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def _run_fit(args: argparse.Namespace) -> int:
+    """``limbsim fit pendulum``: least-squares fit of the passive knee to a pendulum trace."""
+    from limbsim.fit import cli_run
+
+    return cli_run(args)
+
+
+def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", metavar="SPEC.toml",
+                   help="the sweep: a base scenario, a [grid] and/or random [sample.<key>] "
+                        "draws, [output] (format: the docstring of limbsim.sweep)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output directory: sweep.json and runs/part-*.parquet; an interrupted "
+                        "sweep given the same DIR resumes where it stopped")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="cores used in this process (default: all)")
+    where.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                       help="run the chunks on this dask.distributed scheduler's workers")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    """``limbsim sweep``: many runs of a scenario, their metrics to Parquet."""
+    from limbsim.sweep import cli_run
+
+    return cli_run(args)
+
+
 # --------------------------------------------------------------------------------------------
 # Registry and entry point
 # --------------------------------------------------------------------------------------------
@@ -396,6 +476,47 @@ COMMANDS: tuple[Command, ...] = (
         description="Read DIR/trajectory.csv (and summary.json) or a CSV file and draw its figures.",
         add_arguments=_add_plot_arguments,
         run=_run_plot,
+    ),
+    Command(
+        name="export",
+        help="write a model or a scenario as a MuJoCo (MJCF) or OpenSim (.osim) model file",
+        description=cli_export.DESCRIPTION,
+        add_arguments=cli_export.add_arguments,
+        run=cli_export.run,
+    ),
+    Command(
+        name="gui",
+        help="the browser app: edit every parameter, run, watch the limb move with linked charts",
+        description=("Serve the browser app (FastAPI under uvicorn) at http://HOST:PORT/: pick "
+                     "the knee, arm or leg, edit the anthropometry, passive, initial, active and "
+                     "simulation parameters, run the passive or active test and watch the limb "
+                     "(2D and 3D) with linked charts, M(q) and the matrix form; download the CSV "
+                     "and the scenario TOML. The JSON API is documented at /docs."),
+        add_arguments=_add_gui_arguments,
+        run=_run_gui,
+    ),
+    Command(
+        name="fit",
+        help="fit passive knee parameters to a measured pendulum test (least squares)",
+        description=("limbsim fit pendulum DATA.csv --height M --mass KG: fit damping and the "
+                     "exponential limits (default c, k1, k3, and the release angle) of the "
+                     "knee-pendulum model with this subject to the trace; prints the values with "
+                     "standard errors, the RMS residual and the pendulum metrics of data and fit; "
+                     "--out writes fit.json, the fitted scenario TOML, the trace CSV and an "
+                     "overlay figure."),
+        add_arguments=_add_fit_arguments,
+        run=_run_fit,
+    ),
+    Command(
+        name="sweep",
+        help="run a grid or a random population of a scenario; metrics to Parquet",
+        description=("Run every combination of a grid and/or random draws over any scenario "
+                     "keys, in this process on all cores or on a dask.distributed cluster, and "
+                     "write each run's parameters and metrics (final state, pendulum metrics, "
+                     "peak torques, settle time, status) to DIR/runs/*.parquet in chunks; an "
+                     "interrupted sweep resumes without redoing finished chunks."),
+        add_arguments=_add_sweep_arguments,
+        run=_run_sweep,
     ),
 )
 

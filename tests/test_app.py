@@ -1,0 +1,572 @@
+"""The browser app's JSON API (``limbsim.app``): every endpoint, every error path, and a load test.
+
+The endpoint tests use FastAPI's test client in-process. The last tests start the real server
+(``python -m limbsim gui``) in a subprocess on a free loopback port: the CLI and ``serve``, its
+``--open`` browser hook, and 50 concurrent simulate requests from a thread pool of httpx clients
+while ``/api/health`` keeps answering.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import socket
+import subprocess
+import sys
+import time
+import tomllib
+import warnings
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+
+from limbsim import app as app_module
+from limbsim.app import (
+    DEFAULT_MAX_SAMPLES,
+    MAX_SAVED_SAMPLES,
+    MAX_STEPS,
+    create_app,
+    decode_series,
+    downsample_indices,
+    encode_series,
+    warm_up,
+)
+from limbsim.cli import main
+from limbsim.model import build_chain
+from limbsim.scenario import builtin_scenarios, builtin_toml, load_scenario, scenario_to_dict
+from limbsim.simulation import run
+from limbsim.subject import Subject
+
+with warnings.catch_warnings():  # starlette's notice about httpx versions, not about this code
+    warnings.simplefilter("ignore")
+    from fastapi.testclient import TestClient
+
+WEB = Path(app_module.__file__).parent / "web"
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[TestClient]:
+    warm_up()  # the compiled kernels (a machine's first run compiles them)
+    with TestClient(create_app()) as test_client:
+        yield test_client
+
+
+def scenario(name: str, **simulation: Any) -> dict[str, Any]:
+    data = scenario_to_dict(load_scenario(name))
+    data["simulation"].update(simulation)
+    return data
+
+
+def error(response: httpx.Response, status: int = 422) -> dict[str, Any]:
+    """The ``detail`` of an error answer, after checking its shape."""
+    assert response.status_code == status, response.text
+    detail: dict[str, Any] = response.json()["detail"]
+    assert set(detail) == {"field", "value", "allowed", "hint", "message"}
+    assert detail["field"] in detail["message"] and detail["allowed"] in detail["message"]
+    return detail
+
+
+# --------------------------------------------------------------------------------------------
+# health and scenarios
+# --------------------------------------------------------------------------------------------
+def test_health(client: TestClient) -> None:
+    data = client.get("/api/health").json()
+    assert data == {"status": "ok", "version": app_module.__version__, "kernels_ready": True}
+
+
+def test_scenario_list_has_every_builtin_and_the_form_choices(client: TestClient) -> None:
+    data = client.get("/api/scenarios").json()
+    names = [row["name"] for row in data["scenarios"]]
+    assert names == list(builtin_scenarios())
+    models = {row["name"]: row["model"] for row in data["scenarios"]}
+    assert models["knee-pendulum"] == "knee" and models["arm-active-1"] == "arm"
+    assert models["leg-passive"] == "leg" and models["knee-spherical-swing"] == "knee-spherical"
+    assert data["models"]["arm"] == ["shoulder", "elbow", "wrist"]
+    assert "winter" in data["segment_tables"] and "course" in data["segment_tables"]
+    assert data["integrators"][:2] == ["rk4", "semi-implicit-euler"]
+    assert data["limits"]["max_steps"] == MAX_STEPS
+    assert data["limits"]["default_max_samples"] == DEFAULT_MAX_SAMPLES
+
+
+def test_scenario_detail_form_runs_exactly_as_the_builtin(client: TestClient) -> None:
+    data = client.get("/api/scenarios/knee-pendulum").json()
+    assert data["model"] == "knee" and data["toml"] == builtin_toml("knee-pendulum")
+    assert data["scenario"]["joints"]["knee"]["passive"] == {"preset": "davy-audu-1987", "c": 0.4}
+    passive = data["form"]["joints"]["knee"]["passive"]
+    assert passive["preset"] == "davy-audu-1987" and passive["c"] == 0.4
+    assert passive["k1"] == 10.5 and passive["exponent_unit"] == "rad"
+    assert passive["phi2_deg"] == pytest.approx(math.degrees(1.92))
+    short = {"duration_s": 1.0}
+    a = client.post("/api/simulate?encoding=json", json={**data["scenario"], "simulation": short})
+    b = client.post("/api/simulate?encoding=json", json={**data["form"], "simulation": short})
+    assert a.json()["columns"]["knee_deg"] == b.json()["columns"]["knee_deg"]
+
+
+def test_unknown_scenario_is_404_with_the_names(client: TestClient) -> None:
+    detail = error(client.get("/api/scenarios/knee-pendulm"), status=404)
+    assert detail["field"] == "scenario" and detail["value"] == "knee-pendulm"
+    assert "knee-pendulum" in detail["allowed"] and detail["hint"] == "did you mean knee-pendulum?"
+
+
+# --------------------------------------------------------------------------------------------
+# simulate
+# --------------------------------------------------------------------------------------------
+def test_simulate_returns_the_run_downsampled(client: TestClient) -> None:
+    body = scenario("knee-pendulum")
+    response = client.post("/api/simulate", json=body)
+    assert response.status_code == 200
+    data = response.json()
+    assert data["status"] == "completed" and data["ok"] is True
+    assert data["model"] == "knee" and data["joints"] == ["knee"] and data["encoding"] == "base64"
+    reference = run(load_scenario("knee-pendulum"))
+    saved = reference.t.shape[0]
+    idx = downsample_indices(saved, DEFAULT_MAX_SAMPLES)
+    assert data["samples"] == {"sent": idx.shape[0], "saved": saved, "stride": 6,
+                               "max_samples": DEFAULT_MAX_SAMPLES}
+    assert list(data["columns"]) == list(reference.columns)
+    for name, values in reference.columns.items():
+        np.testing.assert_array_equal(decode_series(data["columns"][name]), values[idx])
+    time_s = decode_series(data["columns"]["time_s"])
+    assert time_s[0] == 0.0 and time_s[-1] == pytest.approx(10.0)
+    summary = data["summary"]
+    assert summary["scenario"] == scenario_to_dict(load_scenario("knee-pendulum"))
+    assert summary["solver"]["steps"] == 10_000
+    assert summary["pendulum"]["relaxation_index"] > 1.0  # the pendulum metrics of a passive knee
+    assert set(data["timing_ms"]) == {"validate", "queue", "simulate", "analyse", "pack", "total"}
+    assert data["timing_ms"]["total"] >= data["timing_ms"]["simulate"] > 0.0
+    assert re.fullmatch(r"(\w+;dur=[\d.]+, ){6}serialize;dur=[\d.]+",
+                        response.headers["server-timing"])
+
+
+def test_json_encoding_matches_base64(client: TestClient) -> None:
+    body = scenario("arm-active-1", duration_s=1.0)
+    b64 = client.post("/api/simulate", json=body).json()
+    plain = client.post("/api/simulate?encoding=json", json=body).json()
+    assert plain["encoding"] == "json"
+    for name, series in plain["columns"].items():
+        assert isinstance(series, list)
+        np.testing.assert_array_equal(np.array(series), decode_series(b64["columns"][name]))
+
+
+def test_max_samples_bounds_every_series(client: TestClient) -> None:
+    body = scenario("arm-passive-normal", duration_s=2.0)
+    data = client.post("/api/simulate?max_samples=100", json=body).json()
+    assert data["samples"] == {"sent": 97, "saved": 2001, "stride": 21, "max_samples": 100}
+    assert all(decode_series(s).shape == (97,) for s in data["columns"].values())
+    assert all(decode_series(s).shape == (97,) for s in data["geometry"]["segment_angles_rad"])
+    everything = client.post("/api/simulate?max_samples=5000", json=body).json()
+    assert everything["samples"]["sent"] == 2001 and everything["samples"]["stride"] == 1
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 1999, 2000, 2001, 2002, 5001, 10_001, 123_457])
+@pytest.mark.parametrize("max_samples", [2, 3, 100, 2000])
+def test_downsample_indices(n: int, max_samples: int) -> None:
+    idx = downsample_indices(n, max_samples)
+    if n <= max_samples:
+        np.testing.assert_array_equal(idx, np.arange(n))
+        return
+    stride = math.ceil((n - 1) / (max_samples - 1))
+    assert idx[0] == 0 and idx[-1] == n - 1 and idx.shape[0] <= max_samples
+    assert np.all(np.diff(idx)[:-1] == stride) and 0 < idx[-1] - idx[-2] <= stride
+
+
+def test_downsample_needs_two_samples() -> None:
+    with pytest.raises(ValueError, match="at least 2"):
+        downsample_indices(10, 1)
+
+
+def test_series_encodings_round_trip() -> None:
+    values = np.array([0.0, -1.5, 1e-300, np.pi, np.nan, np.inf])
+    b64 = encode_series(values, "base64")
+    assert isinstance(b64, str)
+    np.testing.assert_array_equal(decode_series(b64), values)
+    plain = encode_series(values, "json")
+    assert plain == [0.0, -1.5, 1e-300, math.pi, None, None]
+    np.testing.assert_array_equal(decode_series(plain), np.where(np.isfinite(values), values, np.nan))
+
+
+def test_geometry_gives_segment_angles_and_the_mass_matrix_constants(client: TestClient) -> None:
+    body = scenario("arm-active-1", duration_s=1.0)
+    data = client.post("/api/simulate?encoding=json", json=body).json()
+    geometry = data["geometry"]
+    chain = build_chain("arm", Subject(70.0, 1.72), "course", 9.81)
+    assert geometry["form"] == "chain" and geometry["base_rad"] == 0.0
+    assert geometry["sigma"] == [1.0, 1.0, 1.0]
+    assert [s["name"] for s in geometry["segments"]] == ["upper_arm", "forearm", "hand"]
+    assert geometry["segments"][1]["length_m"] == chain.segments[1].length_m
+    np.testing.assert_array_equal(np.array(geometry["mass_matrix"]["A"]), chain.A)
+    A, B = np.array(geometry["mass_matrix"]["A"]), np.array(geometry["mass_matrix"]["B"])
+    theta = np.array(geometry["segment_angles_rad"]).T
+    q = np.radians(np.column_stack([data["columns"][f"{j}_deg"] for j in chain.joints]))
+    for k in (0, 250, len(theta) - 1):
+        np.testing.assert_allclose(theta[k], chain.segment_angles(q[k]), rtol=0, atol=1e-14)
+        # the page's formula: M_ij = A_ij cos(th_i - th_j) + B_ij sin(th_i - th_j)
+        d = theta[k][:, None] - theta[k][None, :]
+        page = np.triu(A * np.cos(d) + B * np.sin(d), 1)
+        page = page + page.T + np.diag(np.diag(A))
+        np.testing.assert_allclose(page, chain.mass_matrix(theta[k]), rtol=1e-14, atol=0)
+
+
+def test_knee_and_leg_geometry_draw_the_foot_and_thigh(client: TestClient) -> None:
+    knee = client.post("/api/simulate", json=scenario("knee-pendulum", duration_s=0.1)).json()
+    geometry = knee["geometry"]
+    assert geometry["base_rad"] == pytest.approx(math.pi / 2) and geometry["sigma"] == [-1.0]
+    theta = decode_series(geometry["segment_angles_rad"][0])
+    assert theta[0] == pytest.approx(math.pi / 2)  # knee 0 deg: the shank horizontal
+    assert geometry["thigh_length_m"] == pytest.approx(0.245 * 1.72)  # Drillis & Contini thigh
+    foot = geometry["foot"]
+    assert foot["segment"] == 0 and foot["ankle_along_m"] == geometry["segments"][0]["length_m"]
+    assert foot["heel"][1] < 0.0 < foot["toe"][1]
+    leg = client.post("/api/simulate", json=scenario("leg-passive", duration_s=0.1)).json()
+    assert leg["geometry"]["foot"]["segment"] == 2 and leg["geometry"]["foot"]["ankle_along_m"] == 0
+    assert "thigh_length_m" not in leg["geometry"]
+
+
+def test_spherical_knee_geometry(client: TestClient) -> None:
+    data = client.post("/api/simulate", json=scenario("knee-spherical-swing", duration_s=0.2)).json()
+    assert data["status"] == "completed" and data["joints"] == ["theta", "phi"]
+    geometry = data["geometry"]
+    assert geometry["form"] == "spherical" and geometry["mass_matrix"]["D"] > geometry["mass_matrix"]["J"]
+
+
+def test_a_diverged_run_is_answered_with_its_data(client: TestClient) -> None:
+    body = scenario("arm-passive-overdamped", dt_s=0.01, duration_s=2.0)
+    data = client.post("/api/simulate", json=body).json()
+    assert data["status"] == "diverged" and data["ok"] is False
+    assert "after t = " in data["message"] and "The result up to that point is kept" in data["message"]
+    assert data["samples"]["sent"] == data["samples"]["saved"] >= 1
+    assert data["summary"]["status"] == "diverged"
+
+
+# --------------------------------------------------------------------------------------------
+# errors
+# --------------------------------------------------------------------------------------------
+def test_invalid_value_names_the_field(client: TestClient) -> None:
+    body = scenario("knee-pendulum")
+    body["subject"]["height_m"] = 172
+    detail = error(client.post("/api/simulate", json=body))
+    assert detail["field"] == "subject.height_m" and detail["value"] == 172
+    assert detail["allowed"] == "0.5 to 2.5 m" and "centimetres" in detail["hint"]
+
+
+def test_invalid_nested_value_and_text_for_a_number(client: TestClient) -> None:
+    body = scenario("arm-passive-normal")
+    body["joints"]["elbow"]["passive"]["c"] = -1.0
+    detail = error(client.post("/api/simulate", json=body))
+    assert detail["field"] == "joints.elbow.passive.c" and detail["allowed"] == ">= 0 N m s/rad"
+    body["joints"]["elbow"]["passive"]["c"] = "abc"
+    detail = error(client.post("/api/simulate", json=body))
+    assert detail["field"] == "joints.elbow.passive.c" and detail["value"] == "abc"
+
+
+def test_unknown_key_is_named(client: TestClient) -> None:
+    body = scenario("knee-pendulum")
+    body["simulation"]["dt"] = 0.001
+    detail = error(client.post("/api/simulate", json=body))
+    assert detail["field"] == "simulation.dt" and "did you mean dt_s?" in detail["hint"]
+
+
+def test_missing_required_key(client: TestClient) -> None:
+    detail = error(client.post("/api/simulate", json={"model": "knee"}))
+    assert detail["field"] == "subject" and detail["value"] == "<missing>"
+
+
+def test_body_that_is_not_a_scenario(client: TestClient) -> None:
+    detail = error(client.post("/api/simulate", json=[1, 2]))
+    assert detail["field"] == "scenario" and detail["value"] == "[1, 2]"
+    detail = error(client.post("/api/simulate", content=b"{not json",
+                               headers={"Content-Type": "application/json"}))
+    assert detail["field"] == "body" and detail["allowed"] == "a JSON object: a scenario"
+    detail = error(client.post("/api/simulate", content=b"{not json"))  # no content type
+    assert detail["field"] == "body" and "not JSON" in detail["hint"]
+    detail = error(client.post("/api/simulate"))
+    assert detail["field"] == "body"
+
+
+def test_bad_query_parameters(client: TestClient) -> None:
+    body = scenario("knee-pendulum", duration_s=0.1)
+    detail = error(client.post("/api/simulate?max_samples=1", json=body))
+    assert detail["field"] == "query.max_samples" and detail["allowed"] == "an integer from 2 to 50000"
+    detail = error(client.post("/api/simulate?max_samples=lots", json=body))
+    assert detail["field"] == "query.max_samples" and detail["value"] == "lots"
+    detail = error(client.post("/api/simulate?encoding=xml", json=body))
+    assert detail["field"] == "query.encoding" and detail["allowed"] == "base64 or json"
+
+
+def test_step_budget(client: TestClient) -> None:
+    body = scenario("knee-pendulum", duration_s=10.0, dt_s=1e-6)  # 10 million steps
+    detail = error(client.post("/api/simulate", json=body))
+    assert detail["field"] == "simulation.dt_s" and detail["value"] == 1e-6
+    assert f"at most {MAX_STEPS:,} steps" in detail["allowed"]
+    assert "10,000,000 steps" in detail["hint"] and "limbsim run" in detail["hint"]
+    for path in ("/api/csv", "/api/simulate"):
+        assert error(client.post(path, json=body))["field"] == "simulation.dt_s"
+    just = scenario("knee-pendulum", duration_s=2.0, dt_s=1e-6, save_every=100)  # the budget
+    assert client.post("/api/simulate", json=just).status_code == 200
+
+
+def test_saved_sample_budget(client: TestClient) -> None:
+    body = scenario("knee-pendulum", duration_s=10.0, dt_s=2e-5)  # 500 000 steps, all saved
+    detail = error(client.post("/api/simulate", json=body))
+    assert detail["field"] == "simulation.save_every" and detail["value"] == 1
+    need = math.ceil(500_000 / (MAX_SAVED_SAMPLES - 1))
+    assert f"save_every >= {need}" in detail["allowed"]
+    body["simulation"]["save_every"] = need
+    assert client.post("/api/simulate?max_samples=10", json=body).status_code == 200
+
+
+def test_error_raised_while_running_is_an_input_error(client: TestClient) -> None:
+    body = scenario("knee-spherical-swing", integrator="DOP853")
+    detail = error(client.post("/api/simulate", json=body))
+    assert detail["field"] == "simulation.integrator" and detail["allowed"] == "rk4 for knee-spherical"
+
+
+# --------------------------------------------------------------------------------------------
+# model, csv, toml
+# --------------------------------------------------------------------------------------------
+def test_model_gives_constants_and_matrix_form(client: TestClient) -> None:
+    body = {"model": "arm", "subject": {"mass_kg": 70.0, "height_m": 1.72, "segments": "course"}}
+    data = client.post("/api/model", json=body).json()
+    assert data["model"] == "arm" and data["constants"]["K11"] == pytest.approx(0.185, abs=5e-4)
+    assert data["constants"]["G1"] == pytest.approx(6.95, abs=5e-3)
+    assert data["matrix_form"]["M"]["symbolic"][0] == ["K11", "K12 c12", "K13 c13"]
+    assert data["mass_matrix"]["A"][0][0] == data["constants"]["K11"]
+    assert "Named constants" in data["text"] and r"\begin{bmatrix}" in data["latex"]
+    knee = client.post("/api/model", json=scenario("knee-extension")).json()  # a whole scenario
+    assert set(knee["constants"]) >= {"L", "m", "I", "D"}
+    spherical = client.post("/api/model", json={"model": "knee-spherical",
+                                                "subject": {"mass_kg": 70.0, "height_m": 1.72}})
+    assert spherical.json()["model"] == "knee-spherical" and "mass_matrix" not in spherical.json()
+
+
+def test_model_errors(client: TestClient) -> None:
+    detail = error(client.post("/api/model", json={"model": "tail", "subject": {
+        "mass_kg": 70.0, "height_m": 1.72}}))
+    assert detail["field"] == "model"
+    detail = error(client.post("/api/model", json={"model": "arm", "subject": {
+        "mass_kg": 70000.0, "height_m": 1.72}}))
+    assert detail["field"] == "subject.mass_kg"
+
+
+def test_csv_is_the_full_resolution_trajectory(client: TestClient, tmp_path: Path) -> None:
+    body = scenario("knee-extension", duration_s=1.0)
+    response = client.post("/api/csv", json=body)
+    assert response.status_code == 200
+    assert response.headers["content-type"].startswith("text/csv")
+    assert response.headers["content-disposition"] == 'attachment; filename="trajectory.csv"'
+    reference = run(load_scenario("knee-extension", ["simulation.duration_s=1.0"]))
+    expected = reference.write_csv(tmp_path / "trajectory.csv").read_text()
+    assert response.text == expected
+    lines = response.text.splitlines()
+    assert lines[0].startswith("time_s,knee_deg,knee_vel_deg_s,") and len(lines) == 1 + 1001
+
+
+def test_csv_errors(client: TestClient) -> None:
+    detail = error(client.post("/api/csv", json={"model": "knee", "subject": {
+        "mass_kg": 70.0, "height_m": 1.72}, "initial": {"knee_deg": 300.0}}))
+    assert detail["field"] == "initial.knee_deg" and detail["allowed"] == "-30 to 180 deg"
+
+
+def test_toml_round_trips(client: TestClient, tmp_path: Path) -> None:
+    body = scenario("arm-active-2")
+    body["joints"]["wrist"]["active"]["kp"] = 7.5
+    response = client.post("/api/toml", json=body)
+    assert response.status_code == 200 and response.headers["content-type"] == "application/toml"
+    assert response.headers["content-disposition"] == 'attachment; filename="scenario.toml"'
+    path = tmp_path / "edited.toml"
+    path.write_text(response.text)
+    assert scenario_to_dict(load_scenario(path)) == body
+    assert tomllib.loads(response.text)["joints"]["wrist"]["active"]["kp"] == 7.5
+
+
+def test_toml_errors(client: TestClient) -> None:
+    body = scenario("arm-active-2")
+    body["joints"]["wrist"]["active"]["kp"] = -7.5
+    detail = error(client.post("/api/toml", json=body))
+    assert detail["field"] == "joints.wrist.active.kp"
+    assert error(client.post("/api/toml", content=b"model = 'arm'"))["field"] == "body"
+
+
+# --------------------------------------------------------------------------------------------
+# the page and the schema
+# --------------------------------------------------------------------------------------------
+def test_page_and_its_files_are_served(client: TestClient) -> None:
+    page = client.get("/")
+    assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+    assert '<script type="module" src="/static/app.js"></script>' in page.text
+    assert '<script src="/vendor/plotly.min.js"></script>' in page.text
+    for name in ("app.js", "api.js", "charts.js", "form.js", "limb.js"):
+        response = client.get(f"/static/{name}")
+        assert response.status_code == 200, name
+        assert "javascript" in response.headers["content-type"], name
+    assert client.get("/static/style.css").headers["content-type"].startswith("text/css")
+    plotly = client.get("/vendor/plotly.min.js")
+    assert plotly.status_code == 200 and "javascript" in plotly.headers["content-type"]
+    assert len(plotly.content) > 1_000_000 and b"plotly.js" in plotly.content[:2000]
+    assert client.get("/static/missing.js").status_code == 404
+
+
+def test_page_loads_nothing_from_the_network() -> None:
+    files = sorted(WEB.iterdir())
+    assert {f.name for f in files} >= {"index.html", "app.js", "api.js", "charts.js", "form.js",
+                                       "limb.js", "style.css"}
+    for f in files:
+        text = f.read_text(encoding="utf-8")
+        assert not re.search(r"(https?:)?//[a-z0-9.-]+\.[a-z]{2,}/", text, re.IGNORECASE), f.name
+    imports = re.findall(r'from "([^"]+)"', (WEB / "app.js").read_text())
+    assert imports and all(i.startswith("./") and (WEB / i[2:]).is_file() for i in imports)
+
+
+def test_openapi_schema_documents_the_scenario_body(client: TestClient) -> None:
+    schema = client.get("/openapi.json").json()
+    assert set(schema["paths"]) == {"/api/health", "/api/scenarios", "/api/scenarios/{name}",
+                                    "/api/simulate", "/api/model", "/api/csv", "/api/toml"}
+    components = schema["components"]["schemas"]
+    assert "Scenario" in components and "SubjectConfig" in components
+    assert components["Scenario"]["required"] == ["model", "subject"]
+    for path in ("/api/simulate", "/api/model", "/api/csv", "/api/toml"):
+        body = schema["paths"][path]["post"]["requestBody"]["content"]["application/json"]
+        assert body["schema"] == {"$ref": "#/components/schemas/Scenario"}
+        assert "422" in schema["paths"][path]["post"]["responses"]
+    simulate = schema["paths"]["/api/simulate"]["post"]
+    assert {p["name"] for p in simulate["parameters"]} == {"max_samples", "encoding"}
+    ok = simulate["responses"]["200"]["content"]["application/json"]["schema"]
+    assert ok == {"$ref": "#/components/schemas/SimulateResponse"}
+    assert client.get("/docs").status_code == 200
+
+
+# --------------------------------------------------------------------------------------------
+# limbsim gui, serve, and the load test on a real server
+# --------------------------------------------------------------------------------------------
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+        return port
+
+
+def test_gui_command_calls_serve(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[tuple[Any, ...]] = []
+    monkeypatch.setattr(app_module, "serve", lambda *a, **k: calls.append((a, k)))
+    assert main(["gui", "--port", "8123", "--open"]) == 0
+    assert main(["gui"]) == 0
+    assert calls == [(("127.0.0.1", 8123), {"open_browser": True}),
+                     (("127.0.0.1", 8050), {"open_browser": False})]
+
+
+def test_gui_help(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["gui", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "--host" in out and "--port" in out and "--open" in out
+
+
+@pytest.mark.parametrize("port", ["0", "70000"])
+def test_gui_port_out_of_range(capsys: pytest.CaptureFixture[str], port: str) -> None:
+    assert main(["gui", "--port", port]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"limbsim: error: --port = {port} is not allowed; allowed: 1 to 65535")
+
+
+def test_gui_port_in_use(capsys: pytest.CaptureFixture[str]) -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        assert main(["gui", "--port", str(port)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"limbsim: error: --port = {port} is not allowed; allowed: a free TCP port")
+    assert f"try --port {port + 1}" in err
+
+
+def test_gui_host_not_of_this_machine(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["gui", "--host", "192.0.2.1"]) == 2  # TEST-NET-1: no machine has it
+    assert capsys.readouterr().err.startswith(
+        "limbsim: error: --host = '192.0.2.1' is not allowed; allowed: an address of this machine")
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path]]:
+    """``python -m limbsim gui --open`` on a free port; the 'browser' writes the URL to a file."""
+    folder = tmp_path_factory.mktemp("gui")
+    opened = folder / "opened.txt"
+    browser = folder / "browser.py"
+    browser.write_text(f"import sys\nopen({str(opened)!r}, 'w').write(sys.argv[1])\n")
+    port = free_port()
+    env = {**os.environ, "BROWSER": f"{sys.executable} {browser} %s"}
+    proc = subprocess.Popen([sys.executable, "-m", "limbsim", "gui", "--port", str(port), "--open"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 60.0
+        while True:
+            assert proc.poll() is None, proc.communicate()[0]
+            try:
+                if httpx.get(f"{url}/api/health", timeout=1.0).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert time.monotonic() < deadline, "the server did not start"
+            time.sleep(0.1)
+        yield url, opened
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode in (0, -15), proc.returncode
+
+
+def test_served_page_opens_in_the_browser(server: tuple[str, Path]) -> None:
+    url, opened = server
+    deadline = time.monotonic() + 10.0
+    while not (opened.exists() and opened.read_text()):
+        assert time.monotonic() < deadline, "the browser was not opened"
+        time.sleep(0.05)
+    assert opened.read_text() == f"{url}/"
+    assert "/static/app.js" in httpx.get(f"{url}/").text
+
+
+def test_fifty_concurrent_simulations(server: tuple[str, Path]) -> None:
+    url, _ = server
+    bodies = [scenario("knee-pendulum", duration_s=2.0 + 0.01 * i) for i in range(50)]
+    bodies[7] = scenario("arm-active-1", duration_s=5.0)
+    bodies[23]["subject"]["height_m"] = 172  # one bad request among them
+
+    def post(body: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+        with httpx.Client(timeout=60.0) as http:
+            response = http.post(f"{url}/api/simulate", json=body)
+            return response.status_code, response.json()
+
+    start = time.monotonic()
+    with ThreadPoolExecutor(max_workers=50) as pool, httpx.Client(timeout=10.0) as probe:
+        futures = [pool.submit(post, body) for body in bodies]
+        health = []
+        while not all(f.done() for f in futures):  # the event loop answers during the load
+            t0 = time.monotonic()
+            assert probe.get(f"{url}/api/health").status_code == 200
+            health.append(time.monotonic() - t0)
+            time.sleep(0.02)
+        answers = [f.result() for f in futures]
+    elapsed = time.monotonic() - start
+    assert elapsed < 45.0
+    statuses = [status for status, _ in answers]
+    assert statuses.count(200) == 49 and statuses[23] == 422
+    assert answers[23][1]["detail"]["field"] == "subject.height_m"
+    for i, (status, data) in enumerate(answers):
+        if status == 200:
+            assert data["status"] == "completed", i
+            assert decode_series(data["columns"]["time_s"])[-1] == pytest.approx(
+                bodies[i]["simulation"]["duration_s"])
+    assert max(health, default=0.0) < 5.0
+    assert httpx.get(f"{url}/api/health").json()["status"] == "ok"  # still up
+    print(json.dumps({"load_s": round(elapsed, 2), "health_max_s": round(max(health, default=0), 3),
+                      "health_polls": len(health)}))

@@ -1,0 +1,265 @@
+"""The browser app in a real browser: Debian's chromium driven by Selenium, nothing downloaded.
+
+The app runs under uvicorn in a background thread on a free loopback port. The test loads the
+page, runs the passive knee test, checks that the animation advances and that the charts hold
+the run's data, changes a parameter and sees the result change, enters a bad value and sees the
+API's message next to the field (the page keeps animating), then runs the arm's active test and
+checks the displayed M(q) against the model. Screenshots are kept in ``artifacts/gui/``.
+
+Skipped (with the reason) when /usr/bin/chromium, /usr/bin/chromedriver or selenium is missing;
+install them with ``apt-get install chromium chromium-driver`` and the test extra.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import threading
+import time
+import tomllib
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMEDRIVER = Path("/usr/bin/chromedriver")
+ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts" / "gui"
+
+if not CHROMIUM.exists() or not CHROMEDRIVER.exists():
+    pytest.skip(f"needs {CHROMIUM} and {CHROMEDRIVER} (apt-get install chromium chromium-driver)",
+                allow_module_level=True)
+webdriver = pytest.importorskip("selenium.webdriver", reason="needs selenium (the test extra)")
+
+from selenium.webdriver.chrome.service import Service  # noqa: E402
+from selenium.webdriver.common.by import By  # noqa: E402
+from selenium.webdriver.common.keys import Keys  # noqa: E402
+
+from limbsim.app import create_app, decode_series, warm_up  # noqa: E402
+from limbsim.model import build_chain  # noqa: E402
+from limbsim.subject import Subject  # noqa: E402
+
+HEADLESS = ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+            "--no-first-run", "--disable-background-networking", "--disable-component-update",
+            "--disable-sync", "--window-size=1500,1100")
+
+
+@pytest.fixture(scope="module")
+def base_url() -> Iterator[str]:
+    """The app under uvicorn in a thread, on a socket bound to a free loopback port."""
+    import uvicorn
+
+    warm_up()
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(create_app(), log_level="warning"))
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 30.0
+    while not server.started:
+        assert thread.is_alive() and time.monotonic() < deadline, "uvicorn did not start"
+        time.sleep(0.05)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10.0)
+        sock.close()
+
+
+@pytest.fixture(scope="module")
+def downloads(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("downloads")
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory: pytest.TempPathFactory, downloads: Path) -> Iterator[Any]:
+    os.environ.setdefault("SE_OFFLINE", "true")  # never let Selenium Manager fetch anything
+    options = webdriver.ChromeOptions()
+    options.binary_location = str(CHROMIUM)
+    for flag in HEADLESS:
+        options.add_argument(flag)
+    options.add_argument(f"--user-data-dir={tmp_path_factory.mktemp('chromium-profile')}")
+    options.add_experimental_option("prefs", {"download.default_directory": str(downloads),
+                                              "download.prompt_for_download": False})
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(service=Service(executable_path=str(CHROMEDRIVER)), options=options)
+    driver.set_script_timeout(30)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+
+
+def wait_for(condition: Callable[[], Any], timeout: float = 20.0, what: str = "") -> Any:
+    deadline = time.monotonic() + timeout
+    while True:
+        value = condition()
+        if value:
+            return value
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+def state(driver: Any, name: str) -> Any:
+    return driver.execute_script(f"return window.limbsim.state.{name};")
+
+
+def chart_y(driver: Any, chart: str, trace: int = 0) -> np.ndarray:
+    values = driver.execute_script(
+        "return Array.from(window.limbsim.plot(arguments[0]).data[arguments[1]].y);", chart, trace)
+    return np.array(values, dtype=float)
+
+
+def set_field(driver: Any, key: str, text: str) -> None:
+    """Type over a parameter field's text and leave it: one change event, which runs the test
+    again (WebDriver's clear() would fire a change of its own, with the field empty)."""
+    field = driver.find_element(By.CSS_SELECTOR, f'[data-key="{key}"]')
+    field.send_keys(Keys.CONTROL, "a")
+    field.send_keys(text, Keys.TAB)
+    assert field.get_attribute("value") == text
+
+
+def run_count_after(driver: Any, action: Callable[[], None]) -> int:
+    before = state(driver, "runCount")
+    action()
+    return int(wait_for(lambda: (n := state(driver, "runCount")) > before and n, what="a new run"))
+
+
+def console_errors(driver: Any) -> list[dict[str, Any]]:
+    """The browser console's errors, but for the 422 answers the bad value asks for."""
+    return [e for e in driver.get_log("browser") if e["level"] == "SEVERE"
+            and not (e["source"] == "network" and "status of 422" in e["message"])]
+
+
+def open_page(driver: Any, base_url: str) -> None:
+    driver.get(f"{base_url}/")
+    wait_for(lambda: driver.execute_script("return Boolean(window.limbsim && window.limbsim.state.ready)"),
+             what="the page")
+
+
+def screenshot(driver: Any, name: str) -> Path:
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    path = ARTIFACTS / name
+    driver.save_screenshot(str(path))
+    assert path.stat().st_size > 10_000
+    return path
+
+
+def test_knee_passive_test_in_the_browser(browser: Any, base_url: str) -> None:
+    driver = browser
+    open_page(driver, base_url)
+    assert driver.find_element(By.ID, "model").get_attribute("value") == "knee"
+
+    # the passive knee test
+    run_count_after(driver, lambda: driver.find_element(By.ID, "run-passive").click())
+    assert "passive test completed" in driver.find_element(By.ID, "status").text
+    assert "current" in driver.find_element(By.ID, "run-passive").get_attribute("class")
+
+    # the animation advances on its own
+    frames, t0 = state(driver, "frames"), state(driver, "simTime")
+    time.sleep(0.6)
+    assert state(driver, "frames") >= frames + 5 and state(driver, "simTime") != t0
+
+    # the charts hold the run's data: the same samples the API gives for the same scenario
+    scenario = driver.execute_script("return window.limbsim.state.lastScenario;")
+    reference = httpx.post(f"{base_url}/api/simulate", json=scenario, timeout=30).json()
+    knee = decode_series(reference["columns"]["knee_deg"])
+    assert state(driver, "run.samples.sent") == knee.shape[0] == reference["samples"]["sent"]
+    np.testing.assert_array_equal(chart_y(driver, "angles"), knee)
+    np.testing.assert_array_equal(chart_y(driver, "velocities"),
+                                  decode_series(reference["columns"]["knee_vel_deg_s"]))
+    panels = driver.execute_script(
+        "return Array.from(document.querySelectorAll('#charts .plot'), d => d.id);")
+    assert panels == ["chart-angles", "chart-velocities", "chart-torques-knee", "chart-energy"]
+    matrix_form = wait_for(lambda: driver.find_element(By.ID, "matrix-form").text,
+                           what="the matrix form")
+    assert "Named constants" in matrix_form and "mgL_2" in matrix_form
+    screenshot(driver, "knee-passive.png")
+
+    # a parameter change runs again and changes the result
+    run_count_after(driver, lambda: set_field(driver, "joints.knee.passive.c", "3"))
+    damped = chart_y(driver, "angles")
+    assert damped.shape == knee.shape and np.max(np.abs(damped - knee)) > 5.0
+    assert driver.execute_script("return window.limbsim.state.lastScenario.joints.knee.passive.c;") == 3
+
+    # a bad value: the API's message next to the field, no run, the page keeps animating
+    runs, errors = state(driver, "runCount"), state(driver, "errorCount")
+    set_field(driver, "subject.height_m", "172")
+    wait_for(lambda: state(driver, "errorCount") > errors, what="the error message")
+    message = driver.find_element(By.CSS_SELECTOR, '[data-error-for="subject.height_m"]').text
+    assert "subject.height_m = 172" in message and "0.5 to 2.5 m" in message
+    assert "centimetres" in message
+    label = driver.find_element(By.CSS_SELECTOR, '[data-key="subject.height_m"]').find_element(By.XPATH, "..")
+    assert "invalid" in label.get_attribute("class")
+    assert state(driver, "runCount") == runs
+    np.testing.assert_array_equal(chart_y(driver, "angles"), damped)  # the last run stays
+    frames = state(driver, "frames")
+    time.sleep(0.3)
+    assert state(driver, "frames") > frames
+    screenshot(driver, "knee-bad-value.png")
+
+    # fixing it clears the message
+    run_count_after(driver, lambda: set_field(driver, "subject.height_m", "1.72"))
+    assert driver.find_element(By.CSS_SELECTOR, '[data-error-for="subject.height_m"]').text == ""
+
+    # the 3D view follows its controls
+    driver.execute_script("const s = document.getElementById('yaw'); s.value = '90';"
+                          "s.dispatchEvent(new Event('input'));")
+    assert driver.execute_script("return window.limbsim.state.view.yaw;") == 90
+
+    assert console_errors(driver) == []
+
+
+def test_arm_active_test_shows_m_of_q(browser: Any, base_url: str, downloads: Path) -> None:
+    driver = browser
+    if not driver.current_url.startswith(base_url):  # run on its own
+        open_page(driver, base_url)
+
+    def choose_arm() -> None:
+        driver.execute_script("const m = document.getElementById('model'); m.value = 'arm';"
+                              "m.dispatchEvent(new Event('change'));")
+
+    run_count_after(driver, choose_arm)
+    wait_for(lambda: state(driver, "model") == "arm" and "completed" in driver.find_element(
+        By.ID, "status").text, what="the arm's passive run")
+    run_count_after(driver, lambda: driver.find_element(By.ID, "run-active").click())
+    assert state(driver, "mode") == "active"
+    targets = driver.execute_script(
+        "return window.limbsim.plot('angles').data.map(d => d.name);")
+    assert targets == ["shoulder", "elbow", "wrist", "shoulder target", "elbow target", "wrist target"]
+
+    # pause at a time, then compare the displayed M(q) with the model's M at that pose
+    driver.find_element(By.ID, "play").click()
+    time.sleep(0.2)
+    shown_t = float(driver.find_element(By.ID, "mass-time").text)
+    cells = driver.execute_script(
+        "return Array.from(document.querySelectorAll('#mass-matrix tbody tr'),"
+        " r => Array.from(r.cells).slice(1).map(c => Number(c.textContent)));")
+    scenario = driver.execute_script("return window.limbsim.state.lastScenario;")
+    reference = httpx.post(f"{base_url}/api/simulate", json=scenario, timeout=30).json()
+    t = decode_series(reference["columns"]["time_s"])
+    theta = [np.interp(shown_t, t, decode_series(s)) for s in reference["geometry"]["segment_angles_rad"]]
+    chain = build_chain("arm", Subject(70.0, 1.72), "course", 9.81)
+    np.testing.assert_allclose(np.array(cells), chain.mass_matrix(np.array(theta)), rtol=2e-3)
+    driver.execute_script("const s = document.getElementById('yaw'); s.value = '35';"
+                          "s.dispatchEvent(new Event('input'));")
+    screenshot(driver, "arm-active.png")
+
+    # the downloads: the scenario as TOML and the run's full-resolution CSV
+    driver.find_element(By.ID, "download-toml").click()
+    toml = wait_for(lambda: next(iter(downloads.glob("arm-passive-normal-active.toml")), None),
+                    what="the TOML download")
+    assert tomllib.loads(toml.read_text())["joints"]["shoulder"]["active"]["kp"] == 227.0
+    driver.find_element(By.ID, "download-csv").click()
+    csv = wait_for(lambda: next(iter(downloads.glob("arm-passive-normal-active.csv")), None),
+                   what="the CSV download")
+    wait_for(lambda: len(csv.read_text().splitlines()) == 1 + reference["samples"]["saved"],
+             what="the whole CSV")
+    assert csv.read_text().startswith("time_s,shoulder_deg,shoulder_vel_deg_s,")
+
+    assert console_errors(driver) == []
