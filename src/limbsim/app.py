@@ -409,7 +409,6 @@ def simulate_payload(data: Any, max_samples: int = DEFAULT_MAX_SAMPLES,
     result = run(sc, raise_on_divergence=False)
     t2 = time.perf_counter()
     analyse(result)
-    result.extra.pop("_pendulum_metrics", None)
     t3 = time.perf_counter()
     n = int(result.t.shape[0])
     idx = downsample_indices(n, max_samples)

@@ -24,10 +24,11 @@ def is_pendulum_run(result: Result) -> bool:
     return result.joints == ("knee",) and "activation_a" not in result.columns
 
 
-def analyse(result: Result) -> None:
-    """Add the pendulum metrics of a passive knee run to ``result.extra['pendulum']``."""
+def analyse(result: Result) -> Any:
+    """Add the pendulum metrics of a passive knee run to ``result.extra['pendulum']`` (a dict)
+    and return them (a :class:`limbsim.analysis.PendulumMetrics`), or None for other runs."""
     if not is_pendulum_run(result) or result.t.shape[0] < 10:
-        return
+        return None
     from limbsim.analysis import pendulum_metrics
     from limbsim.errors import InputError
 
@@ -35,9 +36,9 @@ def analyse(result: Result) -> None:
         metrics = pendulum_metrics(result.t, result["knee_deg"])
     except InputError as exc:  # e.g. a run too short to swing: say so, keep everything else
         result.extra["pendulum"] = {"error": str(exc)}
-        return
+        return None
     result.extra["pendulum"] = metrics.to_dict()
-    result.extra["_pendulum_metrics"] = metrics
+    return metrics
 
 
 def write_run(result: Result, out_dir: str | Path, *, figures: bool = True,
@@ -45,8 +46,7 @@ def write_run(result: Result, out_dir: str | Path, *, figures: bool = True,
               ) -> list[Path]:
     """Write ``result`` into ``out_dir`` (created); returns the files written."""
     out_dir = Path(out_dir)
-    analyse(result)
-    metrics = result.extra.pop("_pendulum_metrics", None)
+    metrics = analyse(result)
     result.write(out_dir)
     written = [out_dir / "trajectory.csv", out_dir / "summary.json"]
     if "sto" in formats:
