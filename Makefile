@@ -29,6 +29,7 @@ test: lint
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
+	$(BIN)/python benchmarks/sweep_fit.py
 
 # docs/validation.md: every cross-check (OpenSim, MuJoCo, literature, seeds); fails on a violation.
 validate: $(STAMP)
