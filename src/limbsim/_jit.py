@@ -2,10 +2,13 @@
 
 Every compiled function of limbsim is decorated through this module:
 
-- ``njit`` is numba's, with ``cache=True``: only a machine's first run compiles.
+- ``njit`` is numba's, with ``cache=True`` (only a machine's first run compiles) and numpy's
+  error model: a division by zero gives inf or NaN, which the integrators report as divergence
+  with the state, instead of a ZeroDivisionError check on every division.
 - ``kernel`` also compiles without reference counting (``_nrt=False``): the hot kernels allocate
   nothing, and skipping the atomic increments on every array argument halves the cost of a
-  right-hand side.
+  right-hand side; and lets LLVM fuse multiply-adds (``fastmath={"contract"}``: one rounding
+  instead of two, ~8% faster; no other fast-math assumption, so NaN and inf still propagate).
 
 numba invalidates a cached function when *its own* file changes, not when a function it inlines
 from another file does. So the cache lives in a directory named after a digest of all kernel
@@ -45,10 +48,10 @@ _njit: Any = numba.njit  # numba's stubs do not list the private _nrt option
 def njit(*args: Any, **options: Any) -> Any:
     """Decorator: numba's ``njit`` with ``cache=True`` (pass options as keywords)."""
     if args and callable(args[0]):
-        return _njit(cache=True)(args[0])
-    return _njit(cache=True, **options)
+        return _njit(cache=True, error_model="numpy")(args[0])
+    return _njit(cache=True, error_model="numpy", **options)
 
 
 def kernel(**options: Any) -> Any:
     """Decorator for allocation-free hot kernels: ``njit(cache=True, _nrt=False, **options)``."""
-    return _njit(cache=True, _nrt=False, **options)
+    return _njit(cache=True, _nrt=False, error_model="numpy", fastmath={"contract"}, **options)
