@@ -235,11 +235,18 @@ def test_arm_active_test_shows_m_of_q(browser: Any, base_url: str, downloads: Pa
 
     # pause at a time, then compare the displayed M(q) with the model's M at that pose
     driver.find_element(By.ID, "play").click()
-    time.sleep(0.2)
-    shown_t = float(driver.find_element(By.ID, "mass-time").text)
+
+    def paused_time() -> str | None:  # the last animation frame may still land after the click
+        first = driver.find_element(By.ID, "mass-time").text
+        time.sleep(0.15)
+        return first if driver.find_element(By.ID, "mass-time").text == first else None
+
+    shown = wait_for(paused_time, what="the animation to stop")
     cells = driver.execute_script(
         "return Array.from(document.querySelectorAll('#mass-matrix tbody tr'),"
         " r => Array.from(r.cells).slice(1).map(c => Number(c.textContent)));")
+    assert driver.find_element(By.ID, "mass-time").text == shown
+    shown_t = float(shown)
     scenario = driver.execute_script("return window.limbsim.state.lastScenario;")
     reference = httpx.post(f"{base_url}/api/simulate", json=scenario, timeout=30).json()
     t = decode_series(reference["columns"]["time_s"])

@@ -239,10 +239,15 @@ def _run_run(args: argparse.Namespace) -> int:
 
 def _print_run(result: Any, files: Sequence[Any]) -> None:
     stats = result.stats
-    print(f"{result.status}: {stats['steps']} steps of {stats['integrator']} "
-          f"(dt {stats['dt_s']:g} s) in {stats['wall_time_s'] * 1e3:.1f} ms")
+    if "output_interval_s" in stats:  # adaptive: steps are the solver's, dt the output spacing
+        print(f"{result.status}: {stats['integrator']}, {stats['rhs_evaluations']} right-hand "
+              f"sides, output every {stats['output_interval_s']:g} s, in "
+              f"{stats['wall_time_s'] * 1e3:.1f} ms")
+    else:
+        print(f"{result.status}: {stats['steps']} steps of {stats['integrator']} "
+              f"(dt {stats['dt_s']:g} s) in {stats['wall_time_s'] * 1e3:.1f} ms")
     final = result.final_state()
-    print("final state: " + ", ".join(f"{k} {v:.3f}" for k, v in final.items()))
+    print("final state: " + ", ".join(f"{k} {v:.6g}" for k, v in final.items()))
     if result.settle_time_s is not None:
         print(f"settled at t = {result.settle_time_s:.3f} s")
     pend = result.extra.get("pendulum")
@@ -538,9 +543,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _message(exc: InputError) -> str:
-    """The error's message with library field names replaced by the options that set them."""
-    option = _OPTION_OF_FIELD.get(exc.field)
+#: Commands whose subject comes from --height/--mass/... options rather than a scenario file.
+_SUBJECT_OPTION_COMMANDS = ("model", "export", "fit")
+
+
+def _message(exc: InputError, command: str | None = None) -> str:
+    """The error's message; for commands that take the subject as options, the library's field
+    names are replaced by those options (``subject.height_m`` -> ``--height``). Scenario runs
+    keep the scenario's own key names."""
+    option = _OPTION_OF_FIELD.get(exc.field) if command in _SUBJECT_OPTION_COMMANDS else None
     if option is None:
         return str(exc)
     return str(InputError(option, exc.value, exc.allowed, exc.hint))
@@ -563,9 +574,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code: int = args._run(args)
     except InputError as exc:
-        print(f"{PROG}: error: {_message(exc)}", file=sys.stderr)
+        print(f"{PROG}: error: {_message(exc, getattr(args, 'command', None))}", file=sys.stderr)
         return 2
     except LimbsimError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 1
+    except OSError as exc:  # an output or input path the user gave cannot be used
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"{PROG}: error: cannot use the path{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     return code

@@ -161,18 +161,6 @@ def segment_to_joint(sigma, base, theta, q):  # type: ignore[no-untyped-def]
 
 
 @njit()
-def joint_torque_to_generalized(sigma, tau, Q):  # type: ignore[no-untyped-def]
-    """Q = J^T tau with J = dq/dtheta: a joint moment acts equal and opposite on its two segments.
-
-    Q_i = sigma_i tau_i - sigma_{i+1} tau_{i+1}."""
-    n = tau.shape[0]
-    for i in range(n):
-        Q[i] = sigma[i] * tau[i]
-        if i + 1 < n:
-            Q[i] -= sigma[i + 1] * tau[i + 1]
-
-
-@njit()
 def spherical_knee_accel(D, J, mgd, theta, thd, phid, tau):  # type: ignore[no-untyped-def]
     """The course's two-angle knee (knee-joint-matrix-form): a spherical pendulum.
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -273,12 +274,17 @@ class SphericalKnee:
                              "sin(theta) != 0 when phi_vel_rad_s != 0 (the polar axis is singular)")
         return np.array([thdd, phidd])
 
-    def kinetic_energy(self, theta: float, thd: float, phid: float) -> float:
-        return 0.5 * self.D * thd**2 + 0.5 * self.J * math.sin(theta) ** 2 * phid**2
+    def kinetic_energy(self, theta: Any, thd: Any, phid: Any) -> Any:
+        """T = 1/2 D thd^2 + 1/2 J sin^2(theta) phid^2, J (floats or arrays)."""
+        return 0.5 * self.D * thd**2 + 0.5 * self.J * np.sin(theta) ** 2 * phid**2
 
-    def potential_energy(self, theta: float) -> float:
-        """m g d (1 - cos theta), J (zero hanging, as in the seed)."""
-        return self.mgd * (1.0 - math.cos(theta))
+    def potential_energy(self, theta: Any) -> Any:
+        """m g d (1 - cos theta), J (zero hanging, as in the seed; floats or arrays)."""
+        return self.mgd * (1.0 - np.cos(theta))
+
+    def azimuthal_momentum(self, theta: Any, phid: Any) -> Any:
+        """p_phi = J sin^2(theta) phid, kg m^2/s: conserved (phi is cyclic)."""
+        return self.J * np.sin(theta) ** 2 * phid
 
 
 def build_spherical_knee(subject: Subject, table: str = "winter",

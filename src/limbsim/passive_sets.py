@@ -284,11 +284,6 @@ PASSIVE_SET_SOURCES: dict[str, str] = {
 }
 
 
-def passive_set(name: str, joint: str) -> PassiveParams:
-    """The parameters of ``joint`` in set ``name``; ``KeyError`` if either is unknown."""
-    return PASSIVE_SETS[name][joint]
-
-
 def sets_with_joint(joint: str) -> tuple[str, ...]:
     """Names of the sets that have a row for ``joint``."""
     return tuple(name for name, rows in PASSIVE_SETS.items() if joint in rows)

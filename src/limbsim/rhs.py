@@ -196,7 +196,8 @@ def rhs(t, x, km, ws, Mw, dx):  # type: ignore[no-untyped-def]
         for j in range(n):
             p_coupled += ws[WS_COUPLED, j] * ws[WS_QD, j]
 
-    # Q = J^T tau (each joint moment equal and opposite on its two segments), minus V + G
+    # Q = J^T tau with J = dq/dtheta (limbsim.model.Chain.joint_jacobian): Q_i = sigma_i tau_i -
+    # sigma_{i+1} tau_{i+1}, each joint moment equal and opposite on its two segments; minus V + G
     for i in range(n):
         tau_i = (ws[WS_ELASTIC, i] + ws[WS_DAMPING, i] + ws[WS_ACTIVE, i] + ws[WS_COUPLED, i]
                  + ws[WS_MUSCLE, i])

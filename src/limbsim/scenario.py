@@ -222,12 +222,17 @@ class PassiveConfig(_Table):
 
     preset: str | None = _field(None, allowed="a set of limbsim.passive_sets.PASSIVE_SETS",
                                 description="Name of a passive parameter set.")
-    c: float | None = _finite(None, ge=0.0, allowed=">= 0 N m s/rad", description="Damping.")
-    k1: float | None = _finite(None, ge=0.0, allowed=">= 0 N m", description="Lower-limit amplitude.")
-    k2: float | None = _finite(None, ge=0.0, allowed=">= 0 (1/rad, or 1/deg with exponent_unit deg)",
+    c: float | None = _finite(None, ge=0.0, le=1e3, allowed="0 to 1000 N m s/rad",
+                              description="Damping.")
+    k1: float | None = _finite(None, ge=0.0, le=1e4, allowed="0 to 10000 N m",
+                               description="Lower-limit amplitude.")
+    k2: float | None = _finite(None, ge=0.0, le=1e3,
+                               allowed="0 to 1000 (1/rad, or 1/deg with exponent_unit deg)",
                                description="Lower-limit exponential rate.")
-    k3: float | None = _finite(None, ge=0.0, allowed=">= 0 N m", description="Upper-limit amplitude.")
-    k4: float | None = _finite(None, ge=0.0, allowed=">= 0 (1/rad, or 1/deg with exponent_unit deg)",
+    k3: float | None = _finite(None, ge=0.0, le=1e4, allowed="0 to 10000 N m",
+                               description="Upper-limit amplitude.")
+    k4: float | None = _finite(None, ge=0.0, le=1e3,
+                               allowed="0 to 1000 (1/rad, or 1/deg with exponent_unit deg)",
                                description="Upper-limit exponential rate.")
     phi1_deg: float | None = _finite(None, allowed="a finite angle in deg, below phi2_deg",
                                      description="Lower limit, deg.")
@@ -269,8 +274,10 @@ class ActiveConfig(_Table):
     qd_t its time derivative; saturated at +-torque_limit_n_m when one is given.
     """
 
-    kp: float = _finite(ge=0.0, allowed=">= 0 N m/rad", description="Proportional gain, N m/rad.")
-    kd: float = _finite(0.0, ge=0.0, allowed=">= 0 N m s/rad", description="Derivative gain.")
+    kp: float = _finite(ge=0.0, le=1e5, allowed="0 to 100000 N m/rad",
+                        description="Proportional gain, N m/rad.")
+    kd: float = _finite(0.0, ge=0.0, le=1e4, allowed="0 to 10000 N m s/rad",
+                        description="Derivative gain.")
     offset_deg: float = _finite(0.0, ge=-180.0, le=180.0, allowed="-180 to 180 deg",
                                 description="Target offset, deg.")
     amplitude_deg: float = _finite(0.0, ge=0.0, le=180.0, allowed="0 to 180 deg",
@@ -566,6 +573,12 @@ class Scenario(_Table):
                 if extra:
                     raise _Invalid(key, "a table", "no joint moments for knee-spherical",
                                    "the course's two-angle knee has gravity only")
+            if self.simulation.settle:
+                raise _Invalid("simulation.settle", True, "false for knee-spherical",
+                               "settle detection is for the chain models")
+            if not self.simulation.energy_check:
+                raise _Invalid("simulation.energy_check", False, "true for knee-spherical",
+                               "its energy columns are always written; there is no check to skip")
             theta = self.initial["theta_deg"]
             if self.initial["phi_vel_deg_s"] != 0.0 and not 0.0 < theta < 180.0:
                 raise _Invalid("initial.theta_deg", theta, "0 < theta_deg < 180 when "

@@ -152,11 +152,17 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
         t_stop = float(out.t[-1])
         state = ", ".join(f"{j} {columns[f'{j}_deg'][-1]:.6g} deg, "
                           f"{columns[f'{j}_vel_deg_s'][-1]:.6g} deg/s" for j in chain.joints)
-        message = (f"{message} after t = {t_stop:.6g} s (step {out.nsteps}); state at the stop: "
+        where = (f"step {out.nsteps}" if solver in solvers.FIXED_STEP
+                 else f"output sample {out.t.shape[0] - 1}")
+        message = (f"{message} after t = {t_stop:.6g} s ({where}); state at the stop: "
                    f"{state}. The result up to that point is kept.")
-    stats = {"integrator": solver, "dt_s": dt, "duration_s": duration, "save_every": save_every,
-             "steps": out.nsteps, "rhs_evaluations": out.nfev, "wall_time_s": out.wall_time_s,
-             "saved_samples": int(out.t.shape[0])}
+    stats: dict[str, Any] = {"integrator": solver, "duration_s": duration,
+                             "save_every": save_every, "rhs_evaluations": out.nfev,
+                             "wall_time_s": out.wall_time_s, "saved_samples": int(out.t.shape[0])}
+    if solver in solvers.FIXED_STEP:
+        stats.update(dt_s=dt, steps=out.nsteps)
+    else:  # solve_ivp chooses its own steps; dt only spaces the output
+        stats.update(output_interval_s=dt * save_every, rtol=rtol, atol=atol)
     result = Result(columns=columns, status=status, message=message, stats=stats,
                     joints=chain.joints, settle_time_s=out.settle_time_s, scenario=scenario)
     result.extra["model"] = {"kind": chain.kind, "table": chain.table,
@@ -227,13 +233,14 @@ def simulate_spherical(model: SphericalKnee, *, theta_deg: float, phi_deg: float
     steps[-1] = min(steps[-1], k)
     t = steps * dt
     th, ph, thd, phd = X[:, 0], X[:, 1], X[:, 2], X[:, 3]
-    kin = 0.5 * model.D * thd**2 + 0.5 * model.J * np.sin(th) ** 2 * phd**2
-    pot = model.mgd * (1.0 - np.cos(th))
-    columns = {"time_s": t, "theta_deg": np.degrees(th), "theta_vel_deg_s": np.degrees(thd),
-               "phi_deg": np.degrees(ph), "phi_vel_deg_s": np.degrees(phd),
-               "kinetic_energy_j": kin, "potential_energy_j": pot,
-               "dissipated_energy_j": np.zeros_like(t), "total_energy_j": kin + pot,
-               "azimuthal_momentum_kg_m2_s": model.J * np.sin(th) ** 2 * phd}
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverged tail is reported below
+        kin = model.kinetic_energy(th, thd, phd)
+        pot = model.potential_energy(th)
+        columns = {"time_s": t, "theta_deg": np.degrees(th), "theta_vel_deg_s": np.degrees(thd),
+                   "phi_deg": np.degrees(ph), "phi_vel_deg_s": np.degrees(phd),
+                   "kinetic_energy_j": kin, "potential_energy_j": pot,
+                   "dissipated_energy_j": np.zeros_like(t), "total_energy_j": kin + pot,
+                   "azimuthal_momentum_kg_m2_s": model.azimuthal_momentum(th, phd)}
     state = _STATUS[int(status)]
     message = solvers._MESSAGES[int(status)]
     if state != "completed":

@@ -1,0 +1,62 @@
+"""limbsim run / scenarios / analyze from the command line: outputs, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+from limbsim.cli import main
+
+
+def test_run_writes_the_contract_columns_and_summary(tmp_path, capsys):
+    out = tmp_path / "pend"
+    assert main(["run", "knee-pendulum", "--out", str(out), "--no-figures",
+                 "--set", "simulation.duration_s=3"]) == 0
+    header = next(csv.reader((out / "trajectory.csv").open()))
+    assert header[:3] == ["time_s", "knee_deg", "knee_vel_deg_s"]
+    assert "total_energy_j" in header and "knee_gravity_torque_n_m" in header
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert summary["scenario"]["simulation"]["duration_s"] == 3.0
+    assert summary["pendulum"]["relaxation_index"] > 1.2
+    assert "completed" in capsys.readouterr().out
+
+
+def test_diverged_run_is_written_and_exits_1(tmp_path, capsys):
+    out = tmp_path / "div"
+    code = main(["run", "arm-passive-normal", "--out", str(out), "--no-figures",
+                 "--set", "simulation.dt_s=0.3", "--set", "simulation.duration_s=60"])
+    assert code == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "diverged" in err[0] and "after t =" in err[0]
+    assert json.loads((out / "summary.json").read_text())["status"] == "diverged"
+    assert (out / "trajectory.csv").stat().st_size > 0
+
+
+def test_scenario_key_errors_name_the_key_not_an_option(tmp_path, capsys):
+    code = main(["run", "knee-pendulum", "--out", str(tmp_path), "--set", "subject.height_m=172"])
+    err = capsys.readouterr().err
+    assert code == 2 and "subject.height_m" in err and "--height" not in err
+    assert "centimetres" in err and "Traceback" not in err
+
+
+def test_an_unusable_output_path_is_one_line_and_exit_2(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    code = main(["run", "knee-pendulum", "--out", str(blocker / "sub"), "--no-figures",
+                 "--set", "simulation.duration_s=0.5"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "cannot use the path" in err[0]
+
+
+def test_spherical_knee_rejects_options_it_cannot_honour(tmp_path, capsys):
+    code = main(["run", "knee-spherical-swing", "--out", str(tmp_path), "--set",
+                 "simulation.settle=true"])
+    assert code == 2 and "simulation.settle" in capsys.readouterr().err
+
+
+def test_passive_parameters_have_an_upper_range(tmp_path, capsys):
+    code = main(["run", "knee-pendulum", "--out", str(tmp_path), "--set",
+                 "joints.knee.passive.k2=1e6"])
+    err = capsys.readouterr().err
+    assert code == 2 and "joints.knee.passive.k2" in err and "0 to 1000" in err
