@@ -234,18 +234,16 @@ def test_arm_active_test_shows_m_of_q(browser: Any, base_url: str, downloads: Pa
     assert targets == ["shoulder", "elbow", "wrist", "shoulder target", "elbow target", "wrist target"]
 
     # pause at a time, then compare the displayed M(q) with the model's M at that pose
-    driver.find_element(By.ID, "play").click()
-
-    def paused_time() -> str | None:  # the last animation frame may still land after the click
-        first = driver.find_element(By.ID, "mass-time").text
-        time.sleep(0.15)
-        return first if driver.find_element(By.ID, "mass-time").text == first else None
-
-    shown = wait_for(paused_time, what="the animation to stop")
+    # stop the animation and seek with the scrubber, as a user would, so that the displayed
+    # time is known exactly whatever the machine's load
+    driver.execute_script("window.limbsim.state.playing = false;"
+                          "const s = document.getElementById('scrubber'); s.value = '2.5';"
+                          "s.dispatchEvent(new Event('input'));")
+    shown = wait_for(lambda: (driver.find_element(By.ID, "mass-time").text == "2.500") and "2.500",
+                     what="the scrubbed time")
     cells = driver.execute_script(
         "return Array.from(document.querySelectorAll('#mass-matrix tbody tr'),"
         " r => Array.from(r.cells).slice(1).map(c => Number(c.textContent)));")
-    assert driver.find_element(By.ID, "mass-time").text == shown
     shown_t = float(shown)
     scenario = driver.execute_script("return window.limbsim.state.lastScenario;")
     reference = httpx.post(f"{base_url}/api/simulate", json=scenario, timeout=30).json()

@@ -88,33 +88,36 @@ def bias_sc(A, B, Gs, Gk, s, c, thd, out):  # type: ignore[no-untyped-def]
 
 @njit(inline="always")
 def solve_spd(M, r, x):  # type: ignore[no-untyped-def]
-    """Solve M x = r for symmetric positive definite M by Cholesky (M is overwritten).
+    """Solve M x = r for symmetric positive definite M by M = L D L^T (M is overwritten: L below
+    the diagonal, the pivots d on it).
 
-    Returns False if M is not positive definite (a singular configuration)."""
+    No square roots and 2n divisions, against n roots and n(n+1) divisions for Cholesky: the
+    divisions and roots were a third of a right-hand side. Returns False if M is not positive
+    definite (a pivot <= 0: a singular configuration)."""
     n = r.shape[0]
     for j in range(n):
         d = M[j, j]
         for k in range(j):
-            d -= M[j, k] * M[j, k]
+            d -= M[j, k] * M[j, k] * M[k, k]  # L_jk^2 d_k
         if not d > 0.0:
             return False
-        d = np.sqrt(d)
-        M[j, j] = d
+        inv = 1.0 / d
         for i in range(j + 1, n):
             v = M[i, j]
             for k in range(j):
-                v -= M[i, k] * M[j, k]
-            M[i, j] = v / d
+                v -= M[i, k] * M[j, k] * M[k, k]
+            M[i, j] = v * inv
+        M[j, j] = d
     for i in range(n):
         v = r[i]
         for k in range(i):
             v -= M[i, k] * x[k]
-        x[i] = v / M[i, i]
+        x[i] = v
     for i in range(n - 1, -1, -1):
-        v = x[i]
+        v = x[i] / M[i, i]
         for k in range(i + 1, n):
             v -= M[k, i] * x[k]
-        x[i] = v / M[i, i]
+        x[i] = v
     return True
 
 
