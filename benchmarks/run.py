@@ -8,7 +8,8 @@ that they can be compared across commits.
 Cases (issues 3, 4 and 7):
 - arm: the course arm (BW 70 kg, BH 1.72 m) with joint damping c = 0.2/0.3/0.1 N m s/rad from
   joint angles 35/-15/-10 deg, RK4, dt 1 ms, 10 s: limbsim, MuJoCo ``mj_step`` loop and
-  ``mujoco.rollout`` (same MJCF), and their agreement;
+  ``mujoco.rollout`` (same MJCF), OpenSim's Manager (same model as .osim; default integrator and
+  fixed 1 ms steps of its Runge-Kutta-Merson), and their agreement;
 - arm-springs-pd: the arm-active-1 scenario (course springs with exponents per degree, PD
   tracking) against MuJoCo with the springs in a passive callback (PD as well);
 - batch: 10,000 variants x 1 s of the damped arm: limbsim's batch (both cores) against
@@ -146,7 +147,44 @@ def bench_arm(report: dict[str, Any]) -> None:
     q_ls = chain.joint_angles(res.x[-1, :3])
     case["max_abs_diff_rad_vs_mujoco"] = float(np.abs(q_ls - q_mj).max())
     case["ratio_rollout_over_limbsim"] = case["mujoco_rollout_ns_per_step"] / case["limbsim_ns_per_step"]
+    case.update(bench_opensim(chain, q0, q_ls, steps))
+    if "opensim_default_ns_per_limbsim_step" in case:
+        case["ratio_opensim_default_over_limbsim"] = (case["opensim_default_ns_per_limbsim_step"]
+                                                      / case["limbsim_ns_per_step"])
     report["arm"] = case
+
+
+def bench_opensim(chain: Any, q0: np.ndarray, q_limbsim: np.ndarray, steps: int
+                  ) -> dict[str, float]:
+    """The same arm in OpenSim (exported .osim): Manager with its default integrator and
+    accuracy, and fixed 1 ms steps; wall time per limbsim step (10 s = 10,000 steps)."""
+    try:
+        from limbsim.validate import OpenSimPeer
+    except ImportError:
+        return {}
+    try:
+        peer = OpenSimPeer(chain, _damping())
+    except ImportError:
+        return {}
+    osim = peer.osim
+    out: dict[str, float] = {}
+    for label, fixed in (("default", False), ("fixed_1ms", True)):
+        def go(fixed: bool = fixed) -> np.ndarray:
+            peer.set_state(q0)
+            peer.state.setTime(0.0)
+            manager = osim.Manager(peer.model)
+            if fixed:
+                manager.setIntegratorMethod(osim.Manager.IntegratorMethod_RungeKuttaMerson)
+                manager.setIntegratorFixedStepSize(DT_S)
+            manager.initialize(peer.state)
+            final = manager.integrate(10.0)  # owned by the manager: read it before it goes
+            return np.array([c.getValue(final) for c in peer.coordinates])
+
+        wall = _best(go, repeats=2)
+        q = go()
+        out[f"opensim_{label}_ns_per_limbsim_step"] = wall / steps * 1e9
+        out[f"opensim_{label}_max_abs_diff_rad"] = float(np.abs(q - q_limbsim).max())
+    return out
 
 
 def bench_arm_springs_pd(report: dict[str, Any]) -> None:
