@@ -206,8 +206,8 @@ def build_columns(km: tuple, joints: tuple[str, ...], t: np.ndarray, X: np.ndarr
     energy_signals(km, X, es)
     cols: dict[str, np.ndarray] = {"time_s": t}
     for j, name in enumerate(joints):
-        cols[f"{name}_deg"] = js[:, j, 0]
-        cols[f"{name}_vel_deg_s"] = js[:, j, 1]
+        cols[f"{name}_deg"] = js[:, j, 0] + 0.0  # + 0.0 turns -0.0 (q = -(theta - pi/2)) into 0
+        cols[f"{name}_vel_deg_s"] = js[:, j, 1] + 0.0
     for j, name in enumerate(joints):
         for s, sig in enumerate(JOINT_SIGNALS[2:], start=2):
             if sig == "coupled_passive_torque_n_m" and not coupled:
