@@ -427,3 +427,20 @@ def test_read_trace_single_column_radians_and_comments(tmp_path):
     t2, deg = read_trace(path)  # the only other column, converted from rad
     assert np.array_equal(t2, t)
     assert deg == pytest.approx(np.degrees(q), rel=1e-15)
+
+
+def test_find_peaks_equals_scipy_on_noisy_and_flat_signals():
+    """limbsim's own peak finder (it spares importing scipy.signal) picks scipy's peaks."""
+    from scipy.signal import find_peaks as scipy_find_peaks
+
+    from limbsim.analysis import find_peaks
+
+    rng = np.random.default_rng(7)
+    for trial in range(200):
+        n = int(rng.integers(3, 400))
+        y = np.cumsum(rng.normal(size=n))
+        if trial % 3 == 0:
+            y = np.round(y)  # flat tops and plateaus
+        for prominence in (0.0, 0.5, 2.0):
+            expected, _ = scipy_find_peaks(y, prominence=prominence)
+            np.testing.assert_array_equal(find_peaks(y, prominence), expected)

@@ -36,8 +36,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline
-from scipy.signal import find_peaks, savgol_coeffs, savgol_filter
 
 from limbsim.errors import InputError
 
@@ -293,6 +291,8 @@ def _uniform(t: Array, y: Array) -> tuple[Array, Array]:
     duration = float(t[-1] - t[0])
     n = max(t.shape[0], min(round(duration / med) + 1, MAX_RESAMPLED))
     grid = np.linspace(t[0], t[-1], n)
+    from scipy.interpolate import CubicSpline  # ~0.6 s to import: only for non-uniform traces
+
     return grid, CubicSpline(t, y)(grid)
 
 
@@ -316,6 +316,37 @@ def _savgol_window(dt: float, n: int) -> int:
     return w if w >= SMOOTH_POLYORDER + 2 else 0
 
 
+def find_peaks(y: ArrayLike, prominence: float) -> Array:
+    """Indices of the local maxima of ``y`` whose topographic prominence is at least
+    ``prominence``: the same peaks as ``scipy.signal.find_peaks(y, prominence=prominence)``
+    (tested), without importing scipy.signal (~0.8 s) for every pendulum run.
+
+    A maximum is a sample (or the middle of a flat run of samples) higher than both neighbours;
+    the ends are not peaks. Its prominence is its height above the higher of the lowest points
+    on either side before the signal rises above the peak again (or reaches an end)."""
+    x = np.asarray(y, dtype=np.float64)
+    n = x.shape[0]
+    if n < 3:
+        return np.empty(0, dtype=np.intp)
+    # runs of equal samples: a run higher than both neighbouring runs, not touching an end
+    starts = np.concatenate(([0], np.flatnonzero(np.diff(x) != 0.0) + 1))
+    ends = np.concatenate((starts[1:] - 1, [n - 1]))
+    v = x[starts]
+    inner = np.arange(1, v.shape[0] - 1)
+    top = inner[(v[inner - 1] < v[inner]) & (v[inner + 1] < v[inner])]
+    keep = []
+    for k in top:
+        p = (int(starts[k]) + int(ends[k])) // 2
+        height = x[p]
+        higher_left = np.flatnonzero(x[:p] > height)
+        lo = int(higher_left[-1]) + 1 if higher_left.size else 0
+        higher_right = np.flatnonzero(x[p:] > height)
+        hi = p + int(higher_right[0]) if higher_right.size else n
+        if height - max(x[lo:p + 1].min(), x[p:hi].min()) >= prominence:
+            keep.append(p)
+    return np.array(keep, dtype=np.intp)
+
+
 def _refine_peak(y: Array, i: int) -> tuple[float, float]:
     """Sub-sample (offset in samples, value) of the extremum at ``i`` by a parabola through
     samples i-1, i, i+1."""
@@ -332,7 +363,7 @@ def _refine_peak(y: Array, i: int) -> tuple[float, float]:
 
 def _peaks(t: Array, y: Array, prominence: float, sign: float) -> tuple[Array, Array]:
     """Times and values of the maxima (sign = 1) or minima (sign = -1) of ``y``."""
-    idx, _ = find_peaks(sign * y, prominence=prominence)
+    idx = find_peaks(sign * y, prominence)
     dt = float(t[1] - t[0])
     times, values = np.empty(idx.shape[0]), np.empty(idx.shape[0])
     for k, i in enumerate(idx):
@@ -426,6 +457,9 @@ def pendulum_metrics(time_s: ArrayLike, knee_deg: ArrayLike, *, rest_deg: float 
     noise = estimate_noise_deg(y_raw)
     window = _savgol_window(dt, n) if noise > NOISE_THRESHOLD_DEG else 0
     if window:
+        # scipy.signal costs ~0.8 s to import: only noisy (measured) traces need it
+        from scipy.signal import savgol_coeffs, savgol_filter
+
         y = savgol_filter(y_raw, window, SMOOTH_POLYORDER, mode="interp")
         vel = savgol_filter(y_raw, window, SMOOTH_POLYORDER, deriv=1, delta=dt, mode="interp")
         gain = float(np.sqrt(np.sum(savgol_coeffs(window, SMOOTH_POLYORDER) ** 2)))
