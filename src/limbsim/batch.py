@@ -72,11 +72,7 @@ def _run_chunk(method, km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nsteps, s
         Mw = np.zeros((n, n))
         stages = np.empty((6, nx))
         x = X0[v].copy()
-        kin, _, el = rhs_mod.stored_energy(kmv, x, ws)
-        scale = kin + el
-        for i in range(n):
-            scale += abs(Gs[i]) + abs(Gk[i])
-        tol = energy_frac * (scale + 1e-6) if energy_frac > 0.0 else np.inf
+        tol = solvers.energy_tolerance(kmv, x, ws, energy_frac)
         st, nsaved, k, _ = solvers.integrate_fixed(method, kmv, x, t0, dt, nsteps, save_every,
                                                    0.0, 0, tol, out[v], ws, Mw, stages)
         status[v] = st
@@ -164,21 +160,12 @@ class Batch:
     @classmethod
     def from_scenario(cls, scenario: Any) -> Batch:
         """The batch of a scenario (name, path or Scenario); its [simulation] is not used."""
-        from limbsim.model import build_chain
-        from limbsim.scenario import Scenario, load_scenario, resolved_passive
-        from limbsim.subject import Subject
+        from limbsim.scenario import Scenario, load_scenario
+        from limbsim.simulation import scenario_model
 
         sc = scenario if isinstance(scenario, Scenario) else load_scenario(str(scenario))
-        chain = build_chain(sc.model, Subject(sc.subject.mass_kg, sc.subject.height_m,
-                                              sc.subject.sex),
-                            sc.subject.segments, sc.environment.gravity_m_s2)
-        active = {j: spec.active for j, spec in sc.joints.items() if spec.active is not None}
-        cp = sc.coupled_passive
-        b = cls(chain, passive=resolved_passive(sc), active=active,
-                coupled=cp.model if cp else "none",
-                coupled_fixed_deg={"hip": cp.hip_deg, "ankle": cp.ankle_deg} if cp else None,
-                muscle=sc.muscle.build() if sc.muscle else None,
-                stimulation=sc.stimulation.build() if sc.stimulation else None)
+        chain, forces = scenario_model(sc)
+        b = cls(chain, **forces)
         b.scenario_initial = (sc.initial_angles_deg(), sc.initial_velocities_deg_s())
         return b
 

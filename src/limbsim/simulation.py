@@ -22,7 +22,6 @@ from limbsim.model import Chain, SphericalKnee, build_chain
 from limbsim.muscle import MUSCLE_ROW, Muscle, Stimulation
 from limbsim.result import Result, build_columns
 from limbsim.rhs import ENERGY_GROWTH, N_QUAD, NONFINITE, SETTLED, SINGULAR
-from limbsim.subject import Subject
 
 _STATUS = {0: "completed", SETTLED: "settled", NONFINITE: "diverged", ENERGY_GROWTH: "diverged",
            SINGULAR: "singular"}
@@ -183,33 +182,42 @@ def run(scenario: Any, overrides: Sequence[str] = (), *, raise_on_divergence: bo
     """Run a scenario: a built-in name (``"knee-pendulum"``), a TOML path or a Scenario.
 
     ``overrides`` are ``key=value`` strings as for ``limbsim run --set``."""
-    from limbsim.scenario import Scenario, load_scenario, resolved_passive
+    from limbsim.scenario import Scenario, load_scenario
 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(
         str(scenario) if isinstance(scenario, Path) else scenario, list(overrides))
     if sc.model == "knee-spherical":
         return _run_spherical(sc, raise_on_divergence)
-    subject = Subject(sc.subject.mass_kg, sc.subject.height_m, sc.subject.sex)
-    chain = build_chain(sc.model, subject, sc.subject.segments, sc.environment.gravity_m_s2)
-    initial = sc.initial_angles_deg()
-    velocities = sc.initial_velocities_deg_s()
-    active = {name: spec.active for name, spec in sc.joints.items() if spec.active is not None}
+    chain, forces = scenario_model(sc)
     sim = sc.simulation
-    coupled = sc.coupled_passive
-    return simulate(chain, initial_deg=initial, initial_vel_deg_s=velocities,
-                    passive=resolved_passive(sc), active=active,
-                    coupled=coupled.model if coupled else "none",
-                    coupled_fixed_deg={"hip": coupled.hip_deg, "ankle": coupled.ankle_deg}
-                    if coupled else None,
+    return simulate(chain, initial_deg=sc.initial_angles_deg(),
+                    initial_vel_deg_s=sc.initial_velocities_deg_s(), **forces,
                     solver=sim.integrator, dt=sim.dt_s, duration=sim.duration_s,
                     save_every=sim.save_every,
                     settle_velocity_deg_s=sim.settle_velocity_deg_s if sim.settle else None,
                     settle_time_s=sim.settle_time_s, energy_check=sim.energy_check,
-                    rtol=sim.rtol, atol=sim.atol,
-                    muscle=sc.muscle.build() if sc.muscle is not None else None,
-                    stimulation=sc.stimulation.build() if sc.stimulation is not None else None,
-                    scenario=sc,
+                    rtol=sim.rtol, atol=sim.atol, scenario=sc,
                     raise_on_divergence=raise_on_divergence)
+
+
+def scenario_model(sc: Any) -> tuple[Chain, dict[str, Any]]:
+    """The chain of a (chain-model) scenario and its force keywords for :func:`simulate` and
+    :class:`limbsim.batch.Batch`: passive, active, coupled, coupled_fixed_deg, muscle,
+    stimulation."""
+    chain = build_chain(sc.model, sc.to_subject(), sc.subject.segments,
+                        sc.environment.gravity_m_s2)
+    coupled = sc.coupled_passive
+    forces = {
+        "passive": sc.resolved_passive(),
+        "active": {name: spec.active for name, spec in sc.joints.items()
+                   if spec.active is not None},
+        "coupled": sc.coupled_model,
+        "coupled_fixed_deg": ({"hip": coupled.hip_deg, "ankle": coupled.ankle_deg}
+                              if coupled else None),
+        "muscle": sc.muscle.build() if sc.muscle is not None else None,
+        "stimulation": sc.stimulation.build() if sc.stimulation is not None else None,
+    }
+    return chain, forces
 
 
 def simulate_spherical(model: SphericalKnee, *, theta_deg: float, phi_deg: float = 0.0,
@@ -263,8 +271,7 @@ def simulate_spherical(model: SphericalKnee, *, theta_deg: float, phi_deg: float
 def _run_spherical(sc: Any, raise_on_divergence: bool) -> Result:
     from limbsim.model import build_spherical_knee
 
-    subject = Subject(sc.subject.mass_kg, sc.subject.height_m, sc.subject.sex)
-    model = build_spherical_knee(subject, sc.subject.segments, sc.environment.gravity_m_s2)
+    model = build_spherical_knee(sc.to_subject(), sc.subject.segments, sc.environment.gravity_m_s2)
     ini = sc.initial
     sim = sc.simulation
     if sim.integrator != "rk4":

@@ -17,7 +17,6 @@ of the model's energy scale without a source. The states up to that point are ke
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -163,11 +162,18 @@ def integrate_fixed(method, km, x, t0, dt, nsteps, save_every, settle_vel, settl
     return status, nsaved, k, settle_start
 
 
-def energy_scale(km: tuple, x0: np.ndarray) -> float:
-    """The energy scale that :data:`ENERGY_GROWTH_TOL` is a fraction of, J."""
-    ws, _ = rhs_mod.workspace(km[2].shape[0])
+@njit()
+def energy_tolerance(km, x0, ws, fraction):  # type: ignore[no-untyped-def]
+    """``fraction`` of the run's energy scale (the sum of the gravity constants plus the initial
+    kinetic and elastic energy), J: how far the energy account may grow before a run counts as
+    diverging. inf when ``fraction`` <= 0 (no check)."""
+    if not fraction > 0.0:
+        return np.inf
     kin, _, el = rhs_mod.stored_energy(km, x0, ws)
-    return float(np.sum(np.abs(km[2])) + np.sum(np.abs(km[3])) + abs(kin) + abs(el)) + 1e-6
+    scale = abs(kin) + abs(el) + 1e-6
+    for i in range(km[2].shape[0]):
+        scale += abs(km[2][i]) + abs(km[3][i])
+    return fraction * scale
 
 
 _MESSAGES = {
@@ -203,7 +209,8 @@ def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, dura
         Tolerances of the adaptive methods.
     """
     nsteps = int(round(duration / dt))
-    tol = ENERGY_GROWTH_TOL * energy_scale(km, x0) if energy_check else math.inf
+    tol = energy_tolerance(km, np.ascontiguousarray(x0, float), rhs_mod.workspace(km[2].shape[0])[0],
+                           ENERGY_GROWTH_TOL if energy_check else 0.0)
     start = time.perf_counter()
     if solver in FIXED_STEP:
         out = np.empty((nsteps // save_every + 2, x0.shape[0]))
