@@ -88,8 +88,8 @@ def _table_names() -> str:
     return ", ".join(TABLES)
 
 
-def _add_subject_arguments(p: argparse.ArgumentParser) -> None:
-    """--height, --mass, --segments, --gravity, --sex: the inputs of a subject-specific model."""
+def _add_body_arguments(p: argparse.ArgumentParser) -> None:
+    """--height, --mass, --segments: the subject and its anthropometric table."""
     p.add_argument("--height", type=float, required=True, metavar="M",
                    help="body height in metres, e.g. 1.72 (not centimetres)")
     p.add_argument("--mass", type=float, required=True, metavar="KG",
@@ -97,6 +97,11 @@ def _add_subject_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--segments", default="winter", metavar="TABLE",
                    help=f"anthropometric table (available: {_table_names()}; default: winter); "
                         "'course' reproduces the course documents' numbers")
+
+
+def _add_subject_arguments(p: argparse.ArgumentParser) -> None:
+    """--height, --mass, --segments, --gravity, --sex: the inputs of a subject-specific model."""
+    _add_body_arguments(p)
     p.add_argument("--gravity", type=float, default=9.81, metavar="G",
                    help="gravitational acceleration in m/s^2 (default: 9.81; the course's knee "
                         "uses 9.8)")
@@ -370,12 +375,7 @@ def _add_fit_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="DATA.csv",
                    help="a CSV with a time_s column (the first sample is the release) and a knee "
                         "flexion column (deg, or rad if its name ends in _rad), any sampling rate")
-    p.add_argument("--height", type=float, required=True, metavar="M",
-                   help="body height in metres, e.g. 1.72")
-    p.add_argument("--mass", type=float, required=True, metavar="KG",
-                   help="body mass in kilograms, e.g. 70")
-    p.add_argument("--segments", default="winter", metavar="TABLE",
-                   help=f"anthropometric table (available: {_table_names()}; default: winter)")
+    _add_body_arguments(p)
     p.add_argument("--fit", default="c,k1,k3", metavar="LIST",
                    help="passive parameters to fit, among c, k1, k2, k3, k4, phi1_deg, phi2_deg, "
                         "initial_deg (default: c,k1,k3; the release angle is fitted too unless "
