@@ -176,6 +176,26 @@ def _is_zero(expr: Any) -> bool:
     return bool(sp.expand(sp.expand_trig(expr)) == 0)
 
 
+def _closed_form(q: tuple[Any, ...], qd: tuple[Any, ...], A: Any, B: Any, Gs: Any, Gk: Any
+                 ) -> tuple[Any, Any, Any]:
+    """M, V, G of :mod:`limbsim.dynamics` as SymPy matrices in the constants A, B, Gs, Gk:
+    M_ij = A_ij c_ij + B_ij s_ij, V_i = sum_j (A_ij s_ij - B_ij c_ij) qd_j^2,
+    G_i = Gs_i sin q_i + Gk_i cos q_i."""
+    n = len(q)
+
+    def c(i: int, j: int) -> Any:
+        return sp.cos(q[i] - q[j])
+
+    def s(i: int, j: int) -> Any:
+        return sp.sin(q[i] - q[j])
+
+    M = sp.Matrix(n, n, lambda i, j: A[i, i] if i == j else A[i, j] * c(i, j) + B[i, j] * s(i, j))
+    V = sp.Matrix([sum(((A[i, j] * s(i, j) - B[i, j] * c(i, j)) * qd[j] ** 2
+                        for j in range(n) if j != i), sp.S.Zero) for i in range(n)])
+    G = sp.Matrix([Gs[i] * sp.sin(q[i]) + Gk[i] * sp.cos(q[i]) for i in range(n)])
+    return M, V, G
+
+
 @cache
 def derive_chain(n: int) -> ChainDerivation:
     """Derive the equations of motion of an n-link planar chain from its geometry.
@@ -290,16 +310,7 @@ def derive_chain(n: int) -> ChainDerivation:
         if not _is_zero(gi - Gs[i] * sp.sin(q[i]) - Gk[i] * sp.cos(q[i])):
             raise RuntimeError(f"G[{i}] is not Gs sin + Gk cos")
 
-    def c(i: int, j: int) -> Any:
-        return sp.cos(q[i] - q[j])
-
-    def s(i: int, j: int) -> Any:
-        return sp.sin(q[i] - q[j])
-
-    M = sp.Matrix(n, n, lambda i, j: A[i, i] if i == j else A[i, j] * c(i, j) + B[i, j] * s(i, j))
-    Vv = sp.Matrix([sum(((A[i, j] * s(i, j) - B[i, j] * c(i, j)) * qd[j] ** 2
-                         for j in range(n) if j != i), sp.S.Zero) for i in range(n)])
-    G = sp.Matrix([Gs[i] * sp.sin(q[i]) + Gk[i] * sp.cos(q[i]) for i in range(n)])
+    M, Vv, G = _closed_form(q, qd, A, B, Gs, Gk)
     for i in range(n):
         if not _is_zero(V_raw[i] - Vv[i]):
             raise RuntimeError(f"V[{i}] is not sum_j (A_ij s_ij - B_ij c_ij) thetadot_j^2")
@@ -713,16 +724,7 @@ def named_equations(model: Chain | SphericalKnee) -> NamedEquations:
             if f"Gk{i + 1}" in consts:
                 Gk[i] = sym(f"Gk{i + 1}", dc.Gk[i])
 
-    def c(i: int, j: int) -> Any:
-        return sp.cos(q[i] - q[j])
-
-    def s(i: int, j: int) -> Any:
-        return sp.sin(q[i] - q[j])
-
-    M = sp.Matrix(n, n, lambda i, j: K[i, i] if i == j else K[i, j] * c(i, j) + Bm[i, j] * s(i, j))
-    V = sp.Matrix([sum(((K[i, j] * s(i, j) - Bm[i, j] * c(i, j)) * qd[j] ** 2
-                        for j in range(n) if j != i), sp.S.Zero) for i in range(n)])
-    G = sp.Matrix([Gs[i] * sp.sin(q[i]) + Gk[i] * sp.cos(q[i]) for i in range(n)])
+    M, V, G = _closed_form(q, qd, K, Bm, Gs, Gk)
     Q = sp.Matrix(sp.symbols(f"Q1:{n + 1}", real=True))
     return NamedEquations(q=q, qd=qd, qdd=dc.qdd, M=M, V=V, G=G, Q=Q, symbols=symbols,
                           values=values, definitions=definitions)
