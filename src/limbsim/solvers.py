@@ -154,11 +154,10 @@ def integrate_fixed(method, km, x, t0, dt, nsteps, save_every, settle_vel, settl
                 status = SETTLED
                 settle_start = k - quiet + 1
                 break
-    if k % save_every != 0 or status != OK:
-        if k % save_every != 0:
-            for i in range(nx):
-                out[nsaved, i] = x[i]
-            nsaved += 1
+    if k % save_every != 0:  # the last state reached, if it fell between saved steps
+        for i in range(nx):
+            out[nsaved, i] = x[i]
+        nsaved += 1
     return status, nsaved, k, settle_start
 
 
