@@ -34,7 +34,8 @@ from limbsim import rhs as rhs_mod
 from limbsim import solvers
 from limbsim._jit import njit
 from limbsim.model import Chain
-from limbsim.muscle import MUSCLE_ROW, STIM_ROW
+from limbsim.muscle import M_ON, MUSCLE_ROW, STIM_ROW
+from limbsim.result import JOINT_SIGNALS, joint_signals
 from limbsim.simulation import (
     _STATUS,
     active_rows,
@@ -81,6 +82,55 @@ def _run_chunk(method, km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nsteps, s
         for r in range(nsaved, out.shape[1]):
             for i in range(nx):
                 out[v, r, i] = out[v, nsaved - 1, i]
+
+
+#: Torque terms of :func:`batch_torques`, in its output's first axis.
+TORQUE_TERMS = ("passive", "gravity", "active", "coupled", "muscle")
+
+
+@njit(parallel=True)
+def _torques_chunk(km, fa, fg, P, D, t, states, out):  # type: ignore[no-untyped-def]
+    """Joint torques of saved batch states through :func:`limbsim.result.joint_signals` (the
+    kernel's own force terms), in parallel over variants; ``out`` is (5, G, S, n)."""
+    n = km[2].shape[0]
+    for v in prange(states.shape[0]):
+        kmv = (km[0] * fa[v], km[1] * fa[v], km[2] * fg[v], km[3] * fg[v], km[4], km[5], P[v],
+               D[v], km[8], km[9], km[10], km[11], km[12], km[13])
+        js = np.empty((states.shape[1], n, len(JOINT_SIGNALS)))
+        mus = np.empty((states.shape[1], len(rhs_mod.MUSCLE_SIGNALS)))
+        joint_signals(kmv, t, states[v], js, mus)
+        for k in range(states.shape[1]):
+            for j in range(n):
+                out[0, v, k, j] = js[k, j, _ELASTIC] + js[k, j, _DAMPING]
+                out[1, v, k, j] = js[k, j, _GRAVITY]
+                out[2, v, k, j] = js[k, j, _ACTIVE]
+                out[3, v, k, j] = js[k, j, _COUPLED]
+                out[4, v, k, j] = js[k, j, _MUSCLE]
+
+
+_ELASTIC, _DAMPING, _GRAVITY, _ACTIVE, _COUPLED, _MUSCLE = (
+    JOINT_SIGNALS.index(name) for name in (
+        "passive_elastic_torque_n_m", "passive_damping_torque_n_m", "gravity_torque_n_m",
+        "active_torque_n_m", "coupled_passive_torque_n_m", "muscle_torque_n_m"))
+
+
+def batch_torques(km: tuple, t: np.ndarray, states: np.ndarray, fa: np.ndarray,
+                  fg: np.ndarray, P: np.ndarray, D: np.ndarray) -> dict[str, np.ndarray]:
+    """Joint torques of G variants' saved states (G, S, state), N m, by term.
+
+    ``km`` is the base kernel model, ``fa`` = m h^2 and ``fg`` = m h the variants' subject
+    factors, ``P`` and ``D`` their passive and PD rows (G, n, 7). Every term is the kernel's
+    own (:func:`limbsim.result.joint_signals`), so these equal the single runs' columns.
+    Returns passive, gravity, and active, coupled, muscle where the model has them, each
+    (G, S, n)."""
+    out = np.empty((len(TORQUE_TERMS), states.shape[0], states.shape[1], km[2].shape[0]))
+    _torques_chunk(km, np.ascontiguousarray(fa, dtype=float), np.ascontiguousarray(fg, dtype=float),
+                   np.ascontiguousarray(P), np.ascontiguousarray(D), np.ascontiguousarray(t),
+                   np.ascontiguousarray(states), out)
+    present = {"passive": True, "gravity": True,
+               "active": bool(np.any(D[:, :, 0] != 0.0) or np.any(D[:, :, 1] != 0.0)),
+               "coupled": bool(np.any(km[8] >= 0)), "muscle": bool(km[10][M_ON] != 0.0)}
+    return {name: out[i] for i, name in enumerate(TORQUE_TERMS) if present[name]}
 
 
 @dataclass

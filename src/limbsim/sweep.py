@@ -956,7 +956,7 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
         fa = (mass / chain.subject.mass_kg) * (height / chain.subject.height_m) ** 2
         fg = (mass / chain.subject.mass_kg) * (height / chain.subject.height_m)
         q, qd = joint_state(b.km, res.states)
-        torques = joint_torques(b.km, res.t, res.states, fa, fg, P, D, joint=(q, qd))
+        torques = joint_torques(b.km, res.t, res.states, fa, fg, P, D)
         np.degrees(q, out=q)
         np.degrees(qd, out=qd)
         del res
@@ -1041,25 +1041,13 @@ def joint_state(km: tuple, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def joint_torques(km: tuple, t: np.ndarray, states: np.ndarray, fa: np.ndarray, fg: np.ndarray,
-                  P: np.ndarray, D: np.ndarray, *,
-                  joint: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, np.ndarray]:
-    """Joint torques of batch states, recomputed with numpy (or the kernel, for a muscle).
+                  P: np.ndarray, D: np.ndarray) -> dict[str, np.ndarray]:
+    """Joint torques of batch states by term: :func:`limbsim.batch.batch_torques`, the kernel's
+    own force terms run again over the saved samples (compiled, in parallel over variants).
 
     For G variants of one chain (kernel model ``km``, subject factors ``fa`` = m h^2 and
     ``fg`` = m h relative to the chain's subject, passive rows ``P`` and PD rows ``D`` of shape
-    (G, n, 7)), with q_j = sigma_j (theta_j - theta_{j-1}) (theta_{-1} = base angle):
-
-        passive:  k1 exp(-k2 (q - phi1)) - k3 exp(-k4 (phi2 - q)) - c qdot
-        gravity:  -sigma_j sum_{i >= j} fg (Gs_i sin theta_i + Gk_i cos theta_i)
-        active:   clip(kp (q* - q) + kd (qd* - qd), -limit, limit),
-                  q* = offset + A sin(omega t + phase)
-        coupled:  Riener & Edrich (1999) (:func:`limbsim.forces.riener_edrich_1999`)
-
-    the same formulas as :mod:`limbsim.forces` and :mod:`limbsim.rhs` (a term with zero
-    amplitude is zero, never 0 * inf; the tests check every term against
-    :func:`limbsim.result.joint_signals`). With a muscle, every term comes from
-    :func:`limbsim.result.joint_signals` run per variant (exact, slower). ``joint`` passes
-    (q, qd) of :func:`joint_state` when already computed.
+    (G, n, 7)).
 
     Returns
     -------
@@ -1067,86 +1055,9 @@ def joint_torques(km: tuple, t: np.ndarray, states: np.ndarray, fa: np.ndarray, 
         passive, gravity (always), active, coupled, muscle (only when the model has them) ->
         (G, S, n) arrays, N m.
     """
-    from limbsim import forces
-    from limbsim.muscle import M_ON
+    from limbsim.batch import batch_torques
 
-    Gs0, Gk0, sigma = km[2], km[3], np.asarray(km[4], dtype=float)
-    cidx, cfix = km[8], km[9]
-    if km[10][M_ON] != 0.0:
-        return _torques_compiled(km, t, states, fa, fg, P, D)
-    q, qd = joint if joint is not None else joint_state(km, states)
-    c, k1, k2, k3, k4, phi1, phi2 = (P[:, None, :, i] for i in range(7))
-    with np.errstate(over="ignore", invalid="ignore"):
-        lower = q - phi1
-        lower *= -k2
-        np.exp(lower, out=lower)
-        lower *= k1
-        upper = phi2 - q
-        upper *= -k4
-        np.exp(upper, out=upper)
-        upper *= k3
-    if np.any(k1 == 0.0):
-        lower[np.broadcast_to(k1 == 0.0, lower.shape)] = 0.0
-    if np.any(k3 == 0.0):
-        upper[np.broadcast_to(k3 == 0.0, upper.shape)] = 0.0
-    passive = lower
-    passive -= upper
-    passive -= c * qd
-    theta = states[:, :, :Gs0.shape[0]]
-    g_seg = np.sin(theta) * Gs0
-    if np.any(Gk0 != 0.0):
-        g_seg += np.cos(theta) * Gk0
-    g_seg *= fg[:, None, None]
-    gravity = np.cumsum(g_seg[:, :, ::-1], axis=2)[:, :, ::-1] if g_seg.shape[2] > 1 else g_seg
-    gravity *= -sigma
-    out = {"passive": passive, "gravity": gravity}
-    if np.any(D[:, :, 0] != 0.0) or np.any(D[:, :, 1] != 0.0):
-        kp, kd, off, amp, om, ph, lim = (D[:, None, :, i] for i in range(7))
-        arg = om * t[None, :, None] + ph
-        tau = kp * (off + amp * np.sin(arg) - q) + kd * (amp * om * np.cos(arg) - qd)
-        on = (kp != 0.0) | (kd != 0.0)
-        out["active"] = np.where(on, np.clip(tau, -lim, lim), 0.0)
-    if np.any(cidx >= 0):
-        coupled = np.zeros_like(q)
-        deg = np.degrees(q)
-        angle = [deg[:, :, cidx[k]] if cidx[k] >= 0 else np.full(q.shape[:2], cfix[k])
-                 for k in range(3)]
-        moments = forces.riener_edrich_1999.py_func(*angle)
-        for k in range(3):
-            if cidx[k] >= 0:
-                coupled[:, :, cidx[k]] = moments[k]
-        out["coupled"] = coupled
-    return out
-
-
-def _torques_compiled(km: tuple, t: np.ndarray, states: np.ndarray, fa: np.ndarray,
-                      fg: np.ndarray, P: np.ndarray, D: np.ndarray) -> dict[str, np.ndarray]:
-    """:func:`joint_torques` through :func:`limbsim.result.joint_signals`, one variant at a time."""
-    from limbsim import result
-    from limbsim import rhs as rhs_mod
-    from limbsim.result import JOINT_SIGNALS
-
-    G, S = states.shape[:2]
-    n = km[2].shape[0]
-    js = np.empty((S, n, len(JOINT_SIGNALS)))
-    mus = np.empty((S, len(rhs_mod.MUSCLE_SIGNALS)))
-    out = {k: np.empty((G, S, n)) for k in ("passive", "gravity", "active", "coupled", "muscle")}
-    col = {name: i for i, name in enumerate(JOINT_SIGNALS)}
-    for v in range(G):
-        kmv = (km[0] * fa[v], km[1] * fa[v], km[2] * fg[v], km[3] * fg[v], km[4], km[5],
-               np.ascontiguousarray(P[v]), np.ascontiguousarray(D[v])) + tuple(km[8:])
-        result.joint_signals(kmv, t, np.ascontiguousarray(states[v]), js, mus)
-        out["passive"][v] = (js[:, :, col["passive_elastic_torque_n_m"]]
-                             + js[:, :, col["passive_damping_torque_n_m"]])
-        out["gravity"][v] = js[:, :, col["gravity_torque_n_m"]]
-        out["active"][v] = js[:, :, col["active_torque_n_m"]]
-        out["coupled"][v] = js[:, :, col["coupled_passive_torque_n_m"]]
-        out["muscle"][v] = js[:, :, col["muscle_torque_n_m"]]
-    if not (np.any(D[:, :, 0] != 0.0) or np.any(D[:, :, 1] != 0.0)):
-        del out["active"]
-    if not np.any(km[8] >= 0):
-        del out["coupled"]
-    return out
+    return batch_torques(km, t, states, fa, fg, P, D)
 
 
 def settle_times(t: np.ndarray, qd_deg_s: np.ndarray, threshold_deg_s: float,
