@@ -26,7 +26,8 @@ from typing import Any
 import numba
 
 #: The modules whose compiled functions call each other.
-KERNEL_MODULES = ("_jit", "trig", "dynamics", "forces", "muscle", "rhs", "solvers", "result")
+KERNEL_MODULES = ("_jit", "trig", "dynamics", "forces", "muscle", "rhs", "solvers", "kernels",
+                  "codegen")
 
 
 def _cache_dir() -> Path:

@@ -2,9 +2,11 @@
 
 A :class:`Batch` is built from a base scenario (or chain and force parameters). Each variant may
 change the subject (body mass and height), the initial state, any passive or PD parameter, the
-muscle and the stimulation. Each variant is integrated by :func:`limbsim.solvers.integrate_fixed`
-itself (one kernel family, no second implementation), in parallel over variants with
-``numba.prange``, in chunks so that memory stays bounded whatever N.
+muscle and the stimulation. Each variant is integrated by
+:func:`limbsim.kernels.integrate_fixed` itself (one kernel family, no second implementation), in
+parallel over variants with ``numba.prange``, in chunks so that memory stays bounded whatever N.
+The kernels are compiled for the union of the variants' terms (:class:`limbsim.rhs.Structure`):
+a variant without a term the others have adds an exact zero.
 
 Subject scaling. Every anthropometric table of limbsim is linear in body mass (segment masses)
 and height (lengths, COM positions), so the chain constants scale exactly:
@@ -28,14 +30,13 @@ from typing import Any
 
 import numba
 import numpy as np
-from numba import prange
 
+from limbsim import codegen, solvers
 from limbsim import rhs as rhs_mod
-from limbsim import solvers
-from limbsim._jit import njit
 from limbsim.model import Chain
 from limbsim.muscle import M_ON, MUSCLE_ROW, STIM_ROW
-from limbsim.result import JOINT_SIGNALS, joint_signals
+from limbsim.result import JOINT_SIGNALS
+from limbsim.rhs import Structure
 from limbsim.simulation import (
     _STATUS,
     active_rows,
@@ -52,60 +53,8 @@ _PASSIVE_FIELDS = ("c", "k1", "k2", "k3", "k4", "phi1", "phi2")
 _ACTIVE_FIELDS = ("kp", "kd", "offset", "amplitude", "omega", "phase", "limit")
 
 
-@njit(parallel=True)
-def _run_chunk(method, km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nsteps, save_every,
-               energy_frac, out, status, steps):  # type: ignore[no-untyped-def]
-    """Integrate every variant of a chunk with the single-run kernel (parallel over variants)."""
-    A0, B0, Gs0, Gk0, sigma, base = km[0], km[1], km[2], km[3], km[4], km[5]
-    cidx, cfix, series_t, series_s = km[8], km[9], km[12], km[13]
-    n = Gs0.shape[0]
-    nx = X0.shape[1]
-    for v in prange(X0.shape[0]):
-        fa = scale_m[v] * scale_h[v] * scale_h[v]
-        fg = scale_m[v] * scale_h[v]
-        A = A0 * fa
-        B = B0 * fa
-        Gs = Gs0 * fg
-        Gk = Gk0 * fg
-        kmv = (A, B, Gs, Gk, sigma, base, P[v], D[v], cidx, cfix, MU[v], ST[v], series_t,
-               series_s)
-        ws = np.zeros((rhs_mod.WS_ROWS, n))
-        Mw = np.zeros((n, n))
-        stages = np.empty((6, nx))
-        x = X0[v].copy()
-        tol = solvers.energy_tolerance(kmv, x, ws, energy_frac)
-        st, nsaved, k, _ = solvers.integrate_fixed(method, kmv, x, t0, dt, nsteps, save_every,
-                                                   0.0, 0, tol, out[v], ws, Mw, stages)
-        status[v] = st
-        steps[v] = k
-        # rows after the last saved one repeat the last state (the run stopped early)
-        for r in range(nsaved, out.shape[1]):
-            for i in range(nx):
-                out[v, r, i] = out[v, nsaved - 1, i]
-
-
 #: Torque terms of :func:`batch_torques`, in its output's first axis.
 TORQUE_TERMS = ("passive", "gravity", "active", "coupled", "muscle")
-
-
-@njit(parallel=True)
-def _torques_chunk(km, fa, fg, P, D, t, states, out):  # type: ignore[no-untyped-def]
-    """Joint torques of saved batch states through :func:`limbsim.result.joint_signals` (the
-    kernel's own force terms), in parallel over variants; ``out`` is (5, G, S, n)."""
-    n = km[2].shape[0]
-    for v in prange(states.shape[0]):
-        kmv = (km[0] * fa[v], km[1] * fa[v], km[2] * fg[v], km[3] * fg[v], km[4], km[5], P[v],
-               D[v], km[8], km[9], km[10], km[11], km[12], km[13])
-        js = np.empty((states.shape[1], n, len(JOINT_SIGNALS)))
-        mus = np.empty((states.shape[1], len(rhs_mod.MUSCLE_SIGNALS)))
-        joint_signals(kmv, t, states[v], js, mus)
-        for k in range(states.shape[1]):
-            for j in range(n):
-                out[0, v, k, j] = js[k, j, _ELASTIC] + js[k, j, _DAMPING]
-                out[1, v, k, j] = js[k, j, _GRAVITY]
-                out[2, v, k, j] = js[k, j, _ACTIVE]
-                out[3, v, k, j] = js[k, j, _COUPLED]
-                out[4, v, k, j] = js[k, j, _MUSCLE]
 
 
 _ELASTIC, _DAMPING, _GRAVITY, _ACTIVE, _COUPLED, _MUSCLE = (
@@ -120,13 +69,16 @@ def batch_torques(km: tuple, t: np.ndarray, states: np.ndarray, fa: np.ndarray,
 
     ``km`` is the base kernel model, ``fa`` = m h^2 and ``fg`` = m h the variants' subject
     factors, ``P`` and ``D`` their passive and PD rows (G, n, 7). Every term is the kernel's
-    own (:func:`limbsim.result.joint_signals`), so these equal the single runs' columns.
+    own (:func:`limbsim.kernels.joint_signals`), so these equal the single runs' columns.
     Returns passive, gravity, and active, coupled, muscle where the model has them, each
     (G, S, n)."""
-    out = np.empty((len(TORQUE_TERMS), states.shape[0], states.shape[1], km[2].shape[0]))
-    _torques_chunk(km, np.ascontiguousarray(fa, dtype=float), np.ascontiguousarray(fg, dtype=float),
-                   np.ascontiguousarray(P), np.ascontiguousarray(D), np.ascontiguousarray(t),
-                   np.ascontiguousarray(states), out)
+    P, D = np.ascontiguousarray(P), np.ascontiguousarray(D)
+    js = np.empty(states.shape[:2] + (km[2].shape[0], len(JOINT_SIGNALS)))
+    codegen.kernels(Structure.of(km, P, D)).torques_chunk(
+        km, np.ascontiguousarray(fa, dtype=float), np.ascontiguousarray(fg, dtype=float), P, D,
+        np.ascontiguousarray(t), np.ascontiguousarray(states), js)
+    out = np.stack([js[..., _ELASTIC] + js[..., _DAMPING], js[..., _GRAVITY], js[..., _ACTIVE],
+                    js[..., _COUPLED], js[..., _MUSCLE]])
     present = {"passive": True, "gravity": True,
                "active": bool(np.any(D[:, :, 0] != 0.0) or np.any(D[:, :, 1] != 0.0)),
                "coupled": bool(np.any(km[8] >= 0)), "muscle": bool(km[10][M_ON] != 0.0)}
@@ -275,6 +227,7 @@ class Batch:
         states = np.empty((N, nsave, self.nx))
         status = np.empty(N, dtype=np.int64)
         steps = np.empty(N, dtype=np.int64)
+        compiled = codegen.kernels(Structure.of(self.km, P, D, MU))
         threads = workers or os.cpu_count() or 1
         old = numba.get_num_threads()
         max_threads = int(getattr(numba.config, "NUMBA_NUM_THREADS"))  # noqa: B009 (not in stubs)
@@ -283,10 +236,11 @@ class Batch:
         try:
             for lo in range(0, N, CHUNK):
                 hi = min(N, lo + CHUNK)
-                _run_chunk(solvers.FIXED_STEP.index(solver), self.km, sm[lo:hi], sh[lo:hi],
-                           X0[lo:hi], P[lo:hi], D[lo:hi], MU[lo:hi], ST[lo:hi], 0.0, dt, nsteps,
-                           every, solvers.ENERGY_GROWTH_TOL if energy_check else 0.0,
-                           states[lo:hi], status[lo:hi], steps[lo:hi])
+                compiled.run_chunk(solvers.FIXED_STEP.index(solver), self.km, sm[lo:hi],
+                                   sh[lo:hi], X0[lo:hi], P[lo:hi], D[lo:hi], MU[lo:hi],
+                                   ST[lo:hi], 0.0, dt, nsteps, every,
+                                   solvers.ENERGY_GROWTH_TOL if energy_check else 0.0,
+                                   states[lo:hi], status[lo:hi], steps[lo:hi])
         finally:
             numba.set_num_threads(old)
         wall = time.perf_counter() - start

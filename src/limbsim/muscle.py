@@ -173,6 +173,45 @@ def open_loop_stimulus(st, series_t, series_s, t):  # type: ignore[no-untyped-de
     return 0.0
 
 
+@njit()
+def stimulated_muscle(t, a, fitness, e_int, q, qd, mp, st, series_t, series_s):  # type: ignore[no-untyped-def]
+    """The stimulated muscle at joint angle q and velocity qd (rad, rad/s), each stage above in
+    turn: stimulus (open-loop profile, or PID on the angle limited to 0..1 with anti-windup),
+    recruitment, activation, fitness, and the Hill-type force of a rigid-tendon muscle.
+
+    Returns ``(torque N m, da/dt, dmu/dt, de_int/dt, s, s_command, u, length m, l_norm,
+    v_short m/s, f_L, f_V, f_PE, arm m, force N, saturated, e)``: the torque and state rates the
+    right-hand side integrates, then the signals of :data:`limbsim.rhs.MUSCLE_SIGNALS`."""
+    err = 0.0
+    if st[S_KIND] == STIM_PID:
+        err = q - st[S_TARGET]
+        s_raw = st[S_KP] * err + st[S_KI] * e_int + st[S_KD] * qd
+        s = min(max(s_raw, 0.0), 1.0)
+        winding = (s_raw > 1.0 and err > 0.0) or (s_raw < 0.0 and err < 0.0)
+        de = 0.0 if winding else err
+    else:
+        s_raw = open_loop_stimulus(st, series_t, series_s, t)
+        s = s_raw
+        de = 0.0
+    u = recruitment(mp[M_REC_KIND], mp[M_STHR], mp[M_SSAT], s)
+    da = activation_rate(u, a, mp[M_TR], mp[M_TF])
+    dmu = (fitness_rate(fitness, a, mp[M_MUMIN], mp[M_TFAT], mp[M_TREC])
+           if mp[M_FAT_ON] != 0.0 else 0.0)
+    arm = moment_arm(mp[M_ARM_KIND], mp[M_R0], mp[M_PHIMAX], q)
+    length = fiber_length(mp[M_ARM_KIND], mp[M_R0], mp[M_PHIMAX], mp[M_RHO], mp[M_LOPT],
+                          mp[M_QOPT], q)
+    l_norm = length / mp[M_LOPT]
+    v_short = -mp[M_RHO] * arm * qd
+    fl = force_length(mp[M_FL_KIND], mp[M_FL_WIDTH], l_norm)
+    fv = force_velocity(v_short, mp[M_VMAX], mp[M_FV_K], mp[M_FV_N])
+    fpe = parallel_elastic(mp[M_KPE], mp[M_E0], l_norm) if mp[M_PE_ON] != 0.0 else 0.0
+    force = mp[M_FMAX] * (fitness * a * fl * fv + fpe)
+    tau = mp[M_DIR] * force * arm
+    saturated = 1.0 if s != s_raw else 0.0
+    return (tau, da, dmu, de, s, s_raw, u, length, l_norm, v_short, fl, fv, fpe, arm, force,
+            saturated, err)
+
+
 @njit(inline="always")
 def interpolate(xs, ys, x):  # type: ignore[no-untyped-def]
     """Linear interpolation in increasing ``xs``, held at the ends (no allocation)."""

@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from limbsim import dynamics, forces
+from limbsim import codegen
 from limbsim import rhs as rhs_mod
 from limbsim._jit import njit
 
-#: Per-joint signal rows computed by :func:`joint_signals`, in this order.
+#: Per-joint signal rows computed by :func:`limbsim.kernels.joint_signals`, in this order.
 JOINT_SIGNALS = ("deg", "vel_deg_s", "acc_deg_s2", "passive_elastic_torque_n_m",
                  "passive_damping_torque_n_m", "coupled_passive_torque_n_m", "active_torque_n_m",
                  "active_target_deg", "active_saturated", "muscle_torque_n_m",
@@ -29,39 +29,6 @@ JOINT_SIGNALS = ("deg", "vel_deg_s", "acc_deg_s2", "passive_elastic_torque_n_m",
 ENERGY_SIGNALS = ("kinetic_energy_j", "potential_energy_j", "elastic_energy_j",
                   "dissipated_energy_j", "active_work_j", "coupled_work_j", "muscle_work_j",
                   "total_energy_j")
-
-
-@njit()
-def joint_signals(km, t, X, out, mus):  # type: ignore[no-untyped-def]
-    """Fill ``out`` (samples, joints, len(JOINT_SIGNALS)) and ``mus`` (samples,
-    len(MUSCLE_SIGNALS)) from saved states ``X``.
-
-    Each sample re-evaluates the right-hand side, whose workspace then holds every term; the
-    gravity moment about joint j is -dV/dq_j = -sigma_j sum_{i >= j} G_i."""
-    Gs, Gk, sigma, D = km[2], km[3], km[4], km[7]
-    n = Gs.shape[0]
-    ws, Mw, dx = np.zeros((rhs_mod.WS_ROWS, n)), np.zeros((n, n)), np.empty(X.shape[1])
-    for k in range(X.shape[0]):
-        rhs_mod.rhs(t[k], X[k], km, ws, Mw, dx)
-        tail = 0.0
-        for j in range(n - 1, -1, -1):
-            tail += dynamics.gravity_entry(Gs[j], Gk[j], ws[rhs_mod.WS_SIN, j],
-                                           ws[rhs_mod.WS_COS, j])
-            o = out[k, j]
-            o[0] = ws[rhs_mod.WS_Q, j] * forces.RAD2DEG
-            o[1] = ws[rhs_mod.WS_QD, j] * forces.RAD2DEG
-            o[2] = sigma[j] * (dx[n + j] - (dx[n + j - 1] if j > 0 else 0.0)) * forces.RAD2DEG
-            o[3] = ws[rhs_mod.WS_ELASTIC, j]
-            o[4] = ws[rhs_mod.WS_DAMPING, j]
-            o[5] = ws[rhs_mod.WS_COUPLED, j]
-            o[6] = ws[rhs_mod.WS_ACTIVE, j]
-            o[7] = forces.pd_target(D[j, 2], D[j, 3], D[j, 4], D[j, 5], t[k])[0] * forces.RAD2DEG
-            o[8] = ws[rhs_mod.WS_SATURATED, j]
-            o[9] = ws[rhs_mod.WS_MUSCLE, j]
-            o[10] = -sigma[j] * tail
-            o[11] = o[3] + o[4] + o[5] + o[6] + o[9] + o[10]
-        for i in range(mus.shape[1]):
-            mus[k, i] = ws[rhs_mod.MS_S + i, 0]
 
 
 @njit()
@@ -201,7 +168,7 @@ def build_columns(km: tuple, joints: tuple[str, ...], t: np.ndarray, X: np.ndarr
     n = len(joints)
     js = np.empty((X.shape[0], n, len(JOINT_SIGNALS)))
     mus = np.empty((X.shape[0], len(rhs_mod.MUSCLE_SIGNALS)))
-    joint_signals(km, t, X, js, mus)
+    codegen.kernels_for(km).joint_signals(km, t, X, js, mus)
     es = np.empty((X.shape[0], len(ENERGY_SIGNALS)))
     energy_signals(km, X, es)
     cols: dict[str, np.ndarray] = {"time_s": t}

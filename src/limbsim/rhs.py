@@ -24,30 +24,35 @@ off) and ``coupled_fixed_deg`` their fixed angles in degrees where absent. ``mus
 ``stimulation`` are the rows of :mod:`limbsim.muscle` (``muscle[M_ON] = 0``: no muscle), and
 ``series_t``, ``series_s`` a stimulus time series (csv profile).
 
-The loops are written out here rather than calling array functions: a compiled call with array
-arguments costs ~20 ns here, more than the arithmetic. The formulas themselves live once, in the
-scalar helpers of :mod:`limbsim.dynamics` and :mod:`limbsim.forces`, which numba inlines.
+The right-hand side is generated per :class:`Structure` (the number of segments and which terms
+are present) by :func:`rhs_source` and compiled with the integrators by :mod:`limbsim.codegen`:
+unrolled for n, every state and term is a local that stays in a register, and absent terms are
+not in the code at all (2.5-3x faster than loops over arrays, which numba cannot keep out of
+memory). The formulas themselves live once, in the scalar helpers of :mod:`limbsim.dynamics`,
+:mod:`limbsim.forces` and :mod:`limbsim.muscle`, which numba inlines.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from limbsim import dynamics, forces, muscle, trig
-from limbsim._jit import kernel, njit
+from limbsim import dynamics, forces, muscle
+from limbsim._jit import njit
 
 #: Muscle states after the mechanical state, and integrated energy-account entries after those.
 N_MUSCLE = 3
 N_QUAD = 4
 
-#: Rows of the workspace ``ws`` (shape (WS_ROWS, n)). After a call of :func:`rhs` they hold the
-#: terms of that evaluation, which :mod:`limbsim.result` reads back as signals. Rows from
+#: Rows of the workspace ``ws`` (shape (WS_ROWS, n)). A right-hand side with signals fills them with
+#: the terms of its evaluation, which :mod:`limbsim.result` reads back as columns. Rows from
 #: ``MS_S`` on are the muscle's scalar signals, kept in column 0.
 (WS_SIN, WS_COS, WS_Q, WS_QD, WS_ELASTIC, WS_DAMPING, WS_COUPLED, WS_ACTIVE, WS_SATURATED,
- WS_MUSCLE, WS_BIAS, WS_R, WS_ACC,
+ WS_MUSCLE,
  MS_S, MS_S_RAW, MS_U, MS_A, MS_MU, MS_L, MS_L_NORM, MS_V_SHORT, MS_FL, MS_FV, MS_FPE, MS_R,
- MS_F, MS_STIM_SATURATED, MS_E) = range(28)
-WS_ROWS = 28
+ MS_F, MS_STIM_SATURATED, MS_E) = range(25)
+WS_ROWS = 25
 #: Muscle signal names (rows MS_S.. of the workspace), with units, for the result's columns.
 MUSCLE_SIGNALS = ("stimulus", "stimulus_command", "recruitment_u", "activation_a", "fitness_mu",
                   "fiber_length_m", "fiber_length_norm", "fiber_shortening_velocity_m_s",
@@ -58,9 +63,9 @@ MUSCLE_SIGNALS = ("stimulus", "stimulus_command", "recruitment_u", "activation_a
 OK, NONFINITE, ENERGY_GROWTH, SINGULAR, SETTLED = 0, 1, 2, 3, 4
 
 
-def workspace(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Scratch arrays for :func:`rhs`: ``ws`` (WS_ROWS, n) and an n x n matrix."""
-    return np.zeros((WS_ROWS, n)), np.zeros((n, n))
+def workspace(n: int) -> np.ndarray:
+    """The signal rows a right-hand side with signals fills, ``ws`` (WS_ROWS, n)."""
+    return np.zeros((WS_ROWS, n))
 
 
 @njit(inline="always")
@@ -76,144 +81,187 @@ def joint_state(km, x, n, ws):  # type: ignore[no-untyped-def]
         prevd = x[n + i]
 
 
-@kernel()
-def muscle_term(t, x, km, ws, n, dx):  # type: ignore[no-untyped-def]
-    """The stimulated muscle: its torque into ws[WS_MUSCLE], its state rates into dx, its
-    signals into the MS_ rows; returns its power on the limb, W (see :mod:`limbsim.muscle`)."""
-    mp, st = km[10], km[11]
-    m = 2 * n
-    j = int(mp[muscle.M_JOINT])
-    q = ws[WS_Q, j]
-    qd = ws[WS_QD, j]
-    a = x[m]
-    fitness = x[m + 1]
-    # stimulus: open-loop profile or PID on the joint angle (limited to 0..1, anti-windup)
-    err = 0.0
-    if st[muscle.S_KIND] == muscle.STIM_PID:
-        err = q - st[muscle.S_TARGET]
-        s_raw = st[muscle.S_KP] * err + st[muscle.S_KI] * x[m + 2] + st[muscle.S_KD] * qd
-        s = min(max(s_raw, 0.0), 1.0)
-        winding = (s_raw > 1.0 and err > 0.0) or (s_raw < 0.0 and err < 0.0)
-        dx[m + 2] = 0.0 if winding else err
-    else:
-        s_raw = muscle.open_loop_stimulus(st, km[12], km[13], t)
-        s = s_raw
-        dx[m + 2] = 0.0
-    u = muscle.recruitment(mp[muscle.M_REC_KIND], mp[muscle.M_STHR], mp[muscle.M_SSAT], s)
-    dx[m] = muscle.activation_rate(u, a, mp[muscle.M_TR], mp[muscle.M_TF])
-    dx[m + 1] = (muscle.fitness_rate(fitness, a, mp[muscle.M_MUMIN], mp[muscle.M_TFAT],
-                                     mp[muscle.M_TREC]) if mp[muscle.M_FAT_ON] != 0.0 else 0.0)
-    # Hill-type muscle, rigid tendon: fiber length and velocity from the joint
-    arm = muscle.moment_arm(mp[muscle.M_ARM_KIND], mp[muscle.M_R0], mp[muscle.M_PHIMAX], q)
-    length = muscle.fiber_length(mp[muscle.M_ARM_KIND], mp[muscle.M_R0], mp[muscle.M_PHIMAX],
-                                 mp[muscle.M_RHO], mp[muscle.M_LOPT], mp[muscle.M_QOPT], q)
-    l_norm = length / mp[muscle.M_LOPT]
-    v_short = -mp[muscle.M_RHO] * arm * qd
-    fl = muscle.force_length(mp[muscle.M_FL_KIND], mp[muscle.M_FL_WIDTH], l_norm)
-    fv = muscle.force_velocity(v_short, mp[muscle.M_VMAX], mp[muscle.M_FV_K], mp[muscle.M_FV_N])
-    fpe = (muscle.parallel_elastic(mp[muscle.M_KPE], mp[muscle.M_E0], l_norm)
-           if mp[muscle.M_PE_ON] != 0.0 else 0.0)
-    force = mp[muscle.M_FMAX] * (fitness * a * fl * fv + fpe)
-    tau = mp[muscle.M_DIR] * force * arm
-    ws[WS_MUSCLE, j] = tau
-    ws[MS_S, 0], ws[MS_S_RAW, 0], ws[MS_U, 0], ws[MS_A, 0] = s, s_raw, u, a
-    ws[MS_MU, 0], ws[MS_L, 0], ws[MS_L_NORM, 0], ws[MS_V_SHORT, 0] = fitness, length, l_norm, v_short
-    ws[MS_FL, 0], ws[MS_FV, 0], ws[MS_FPE, 0], ws[MS_R, 0] = fl, fv, fpe, arm
-    ws[MS_F, 0] = force
-    ws[MS_STIM_SATURATED, 0] = 1.0 if s != s_raw else 0.0
-    ws[MS_E, 0] = err
-    return tau * qd
+@dataclass(frozen=True)
+class Structure:
+    """Which terms a right-hand side has: what its compiled code is specialized on.
+
+    Parameter values stay run-time data (so one compiled kernel serves every subject and
+    parameter variant of a batch); the number of segments and the presence of each term are
+    fixed in the code, so its states live in registers and absent terms cost nothing."""
+
+    n: int
+    #: per joint: exponential passive limits (k1 or k3 nonzero), viscous damping, PD tracking
+    elastic: tuple[bool, ...]
+    damping: tuple[bool, ...]
+    pd: tuple[bool, ...]
+    #: joint of the stimulated muscle, -1 without one
+    muscle_joint: int
+    #: chain indices of hip, knee and ankle for the coupled moments (-1 absent), None when off
+    coupled: tuple[int, int, int] | None
+
+    @classmethod
+    def of(cls, km: tuple, P: np.ndarray | None = None, D: np.ndarray | None = None,
+           MU: np.ndarray | None = None) -> Structure:
+        """The structure of kernel model ``km``; with a batch's per-variant rows ``P`` and ``D``
+        (N, n, 7) and ``MU`` (N, MUSCLE_ROW), a term is present if any variant has it."""
+        P = np.asarray(km[6] if P is None else P).reshape(-1, *np.shape(km[6]))
+        D = np.asarray(km[7] if D is None else D).reshape(-1, *np.shape(km[7]))
+        MU = np.asarray(km[10] if MU is None else MU).reshape(-1, muscle.MUSCLE_ROW)
+        on = MU[:, muscle.M_ON] != 0.0
+        joints = set(MU[on, muscle.M_JOINT].astype(int).tolist())
+        if len(joints) > 1:
+            raise ValueError(f"a batch's muscle spans one joint; got joints {sorted(joints)}")
+        cidx = tuple(int(i) for i in km[8])
+        return cls(n=int(np.shape(km[2])[0]),
+                   elastic=tuple(bool(b) for b in np.any((P[:, :, 1] != 0.0)
+                                                         | (P[:, :, 3] != 0.0), axis=0)),
+                   damping=tuple(bool(b) for b in np.any(P[:, :, 0] != 0.0, axis=0)),
+                   pd=tuple(bool(b) for b in np.any((D[:, :, 0] != 0.0) | (D[:, :, 1] != 0.0),
+                                                    axis=0)),
+                   muscle_joint=joints.pop() if joints else -1,
+                   coupled=(cidx[0], cidx[1], cidx[2]) if max(cidx) >= 0 else None)
+
+    def key(self) -> str:
+        """A short name for file names: ``n3-e000-c111-p000-m-1-x`` style."""
+        def bits(flags: tuple[bool, ...]) -> str:
+            return "".join("1" if f else "0" for f in flags)
+        coupled = "x" if self.coupled is None else "".join(str(i + 1) for i in self.coupled)
+        return (f"n{self.n}-e{bits(self.elastic)}-c{bits(self.damping)}-p{bits(self.pd)}"
+                f"-m{self.muscle_joint + 1}-r{coupled}")
 
 
-@kernel(inline="always")
-def rhs(t, x, km, ws, Mw, dx):  # type: ignore[no-untyped-def]
-    """Fill ``dx`` = f(t, x) (and the terms rows of ``ws``). False if M is not positive definite."""
-    A, B, Gs, Gk, sigma = km[0], km[1], km[2], km[3], km[4]
-    P, D, cidx, cfix = km[6], km[7], km[8], km[9]
-    n = Gs.shape[0]
+def rhs_source(st: Structure, name: str, signals: bool) -> str:
+    """Python source of the right-hand side of structure ``st``: ``name(t, x, km, ws, dx)``
+    fills ``dx`` = f(t, x) and returns False if M is not positive definite. With ``signals``
+    it also stores every term in the rows of ``ws`` (the WS_* and MS_* layout above), for
+    :func:`limbsim.result.build_columns`.
+
+    Every formula is a call of the scalar helpers of :mod:`limbsim.dynamics`,
+    :mod:`limbsim.forces` and :mod:`limbsim.muscle`, which numba inlines; what is written out
+    here is only the sum over segments and joints, unrolled for ``st.n``, and the L D L^T solve
+    of :func:`limbsim.dynamics.solve_spd` unrolled likewise."""
+    n = st.n
+    body: list[str] = []
+    b = body.append
+
+    def store(row: int, col: int, value: str) -> None:
+        if signals:
+            b(f"ws[{row}, {col}] = {value}")
+
+    b("A, B, Gs, Gk, sg, base, P, D = km[0], km[1], km[2], km[3], km[4], km[5], km[6], km[7]")
     for i in range(n):
-        ws[WS_SIN, i], ws[WS_COS, i] = trig.sincos(x[i])
-    joint_state(km, x, n, ws)
-
+        b(f"th{i} = x[{i}]")
+        b(f"w{i} = x[{n + i}]")
+        b(f"s{i}, c{i} = trig.sincos(th{i})")
+        b(f"q{i} = sg[{i}] * (th{i} - {'base' if i == 0 else f'th{i - 1}'})")
+        b(f"qd{i} = sg[{i}] * {'w0' if i == 0 else f'(w{i} - w{i - 1})'}")
+        store(WS_SIN, i, f"s{i}")
+        store(WS_COS, i, f"c{i}")
+        store(WS_Q, i, f"q{i}")
+        store(WS_QD, i, f"qd{i}")
     # mass matrix and velocity-product + gravity terms (closed form, see limbsim.dynamics)
-    for i in range(n):
-        Mw[i, i] = A[i, i]
-        ws[WS_BIAS, i] = dynamics.gravity_entry(Gs[i], Gk[i], ws[WS_SIN, i], ws[WS_COS, i])
+    bias = [f"dynamics.gravity_entry(Gs[{i}], Gk[{i}], s{i}, c{i})" for i in range(n)]
     for i in range(n):
         for j in range(i + 1, n):
-            sij, cij = dynamics.angle_difference(ws[WS_SIN, i], ws[WS_COS, i],
-                                                 ws[WS_SIN, j], ws[WS_COS, j])
-            Mw[i, j] = Mw[j, i] = dynamics.mass_entry(A[i, j], B[i, j], sij, cij)
-            w = dynamics.velocity_weight(A[i, j], B[i, j], sij, cij)
-            ws[WS_BIAS, i] += w * x[n + j] * x[n + j]
-            ws[WS_BIAS, j] -= w * x[n + i] * x[n + i]
-
-    p_diss = 0.0
-    p_active = 0.0
+            b(f"s{i}_{j}, c{i}_{j} = dynamics.angle_difference(s{i}, c{i}, s{j}, c{j})")
+            b(f"m{i}_{j} = dynamics.mass_entry(A[{i}, {j}], B[{i}, {j}], s{i}_{j}, c{i}_{j})")
+            b(f"v{i}_{j} = dynamics.velocity_weight(A[{i}, {j}], B[{i}, {j}], s{i}_{j}, c{i}_{j})")
+            bias[i] += f" + v{i}_{j} * w{j} * w{j}"
+            bias[j] += f" - v{i}_{j} * w{i} * w{i}"
+    for i in range(n):
+        b(f"m{i}_{i} = A[{i}, {i}]")
+        b(f"g{i} = {bias[i]}")
+    # joint moments
+    terms: list[list[str]] = [[] for _ in range(n)]
+    p_diss, p_active = ["0.0"], ["0.0"]
     for j in range(n):
-        q = ws[WS_Q, j]
-        qd = ws[WS_QD, j]
-        # passive joint moment: exponential limits and viscous damping
-        ws[WS_ELASTIC, j] = forces.passive_elastic(P[j, 1], P[j, 2], P[j, 3], P[j, 4], P[j, 5],
-                                                   P[j, 6], q)
-        td = forces.passive_damping(P[j, 0], qd)
-        ws[WS_DAMPING, j] = td
-        p_diss -= td * qd
-        # PD tracking torque
-        ta = 0.0
-        sat = False
-        if D[j, 0] != 0.0 or D[j, 1] != 0.0:
-            ta, sat = forces.pd_torque(D[j, 0], D[j, 1], D[j, 2], D[j, 3], D[j, 4], D[j, 5],
-                                       D[j, 6], t, q, qd)
-        ws[WS_ACTIVE, j] = ta
-        ws[WS_SATURATED, j] = 1.0 if sat else 0.0
-        p_active += ta * qd
-        ws[WS_COUPLED, j] = 0.0
-        ws[WS_MUSCLE, j] = 0.0
-
-    # muscle driven by electrical stimulation
-    p_muscle = 0.0
-    if km[10][muscle.M_ON] != 0.0:
-        p_muscle = muscle_term(t, x, km, ws, n, dx)
+        if st.elastic[j]:
+            b(f"te{j} = forces.passive_elastic(P[{j}, 1], P[{j}, 2], P[{j}, 3], P[{j}, 4], "
+              f"P[{j}, 5], P[{j}, 6], q{j})")
+            terms[j].append(f"te{j}")
+        store(WS_ELASTIC, j, f"te{j}" if st.elastic[j] else "0.0")
+        if st.damping[j]:
+            b(f"td{j} = forces.passive_damping(P[{j}, 0], qd{j})")
+            terms[j].append(f"td{j}")
+            p_diss.append(f"td{j} * qd{j}")
+        store(WS_DAMPING, j, f"td{j}" if st.damping[j] else "0.0")
+        if st.pd[j]:
+            b(f"ta{j}, sat{j} = forces.pd_torque(D[{j}, 0], D[{j}, 1], D[{j}, 2], D[{j}, 3], "
+              f"D[{j}, 4], D[{j}, 5], D[{j}, 6], t, q{j}, qd{j})")
+            terms[j].append(f"ta{j}")
+            p_active.append(f"ta{j} * qd{j}")
+        store(WS_ACTIVE, j, f"ta{j}" if st.pd[j] else "0.0")
+        store(WS_SATURATED, j, f"1.0 if sat{j} else 0.0" if st.pd[j] else "0.0")
+    m = 2 * n
+    mj = st.muscle_joint
+    if mj >= 0:
+        b(f"(tm, da, dmu, de, ms_s, ms_cmd, ms_u, ms_l, ms_ln, ms_v, ms_fl, ms_fv, ms_fpe, ms_r, "
+          f"ms_f, ms_sat, ms_e) = muscle.stimulated_muscle(t, x[{m}], x[{m + 1}], x[{m + 2}], "
+          f"q{mj}, qd{mj}, km[10], km[11], km[12], km[13])")
+        terms[mj].append("tm")
+        b(f"p_muscle = tm * qd{mj}")
+        for k, value in enumerate(("ms_s", "ms_cmd", "ms_u", f"x[{m}]", f"x[{m + 1}]", "ms_l",
+                                   "ms_ln", "ms_v", "ms_fl", "ms_fv", "ms_fpe", "ms_r", "ms_f",
+                                   "ms_sat", "ms_e")):
+            store(MS_S + k, 0, value)
     else:
-        dx[2 * n] = 0.0
-        dx[2 * n + 1] = 0.0
-        dx[2 * n + 2] = 0.0
-
+        b("da = dmu = de = p_muscle = 0.0")
+    for j in range(n):
+        store(WS_MUSCLE, j, "tm" if j == mj else "0.0")
     # coupled passive elastic moments (Riener & Edrich 1999), degrees as published
-    p_coupled = 0.0
-    if cidx[0] >= 0 or cidx[1] >= 0 or cidx[2] >= 0:
-        hip = ws[WS_Q, cidx[0]] * forces.RAD2DEG if cidx[0] >= 0 else cfix[0]
-        knee = ws[WS_Q, cidx[1]] * forces.RAD2DEG if cidx[1] >= 0 else cfix[1]
-        ankle = ws[WS_Q, cidx[2]] * forces.RAD2DEG if cidx[2] >= 0 else cfix[2]
-        mh, mk, ma = forces.riener_edrich_1999(hip, knee, ankle)
-        if cidx[0] >= 0:
-            ws[WS_COUPLED, cidx[0]] = mh
-        if cidx[1] >= 0:
-            ws[WS_COUPLED, cidx[1]] = mk
-        if cidx[2] >= 0:
-            ws[WS_COUPLED, cidx[2]] = ma
-        for j in range(n):
-            p_coupled += ws[WS_COUPLED, j] * ws[WS_QD, j]
-
-    # Q = J^T tau with J = dq/dtheta (limbsim.model.Chain.joint_jacobian): Q_i = sigma_i tau_i -
-    # sigma_{i+1} tau_{i+1}, each joint moment equal and opposite on its two segments; minus V + G
+    p_coupled = ["0.0"]
+    coupled_at = [""] * n
+    if st.coupled is not None:
+        angles = [f"q{i} * forces.RAD2DEG" if i >= 0 else f"km[9][{k}]"
+                  for k, i in enumerate(st.coupled)]
+        b(f"mc0, mc1, mc2 = forces.riener_edrich_1999({', '.join(angles)})")
+        for k, i in enumerate(st.coupled):
+            if i >= 0:
+                coupled_at[i] = f"mc{k}"
+    for j in range(n):
+        if coupled_at[j]:
+            # the coupled term comes after PD tracking in the sum of joint moments
+            terms[j].insert(len(terms[j]) - (1 if j == mj else 0), coupled_at[j])
+            p_coupled.append(f"{coupled_at[j]} * qd{j}")
+        store(WS_COUPLED, j, coupled_at[j] or "0.0")
+    # Q = J^T tau (J = dq/dtheta, limbsim.model.Chain.joint_jacobian): each joint moment acts
+    # equal and opposite on its two segments; minus the velocity-product and gravity terms
+    for j in range(n):
+        b(f"tau{j} = {' + '.join(terms[j]) or '0.0'}")
     for i in range(n):
-        tau_i = (ws[WS_ELASTIC, i] + ws[WS_DAMPING, i] + ws[WS_ACTIVE, i] + ws[WS_COUPLED, i]
-                 + ws[WS_MUSCLE, i])
-        ws[WS_R, i] = sigma[i] * tau_i - ws[WS_BIAS, i]
-        if i > 0:
-            ws[WS_R, i - 1] -= sigma[i] * tau_i
-    ok = dynamics.solve_spd(Mw, ws[WS_R], ws[WS_ACC])
+        r = f"sg[{i}] * tau{i} - g{i}"
+        if i + 1 < n:
+            r += f" - sg[{i + 1}] * tau{i + 1}"
+        b(f"r{i} = {r}")
+    # M acc = r by M = L D L^T (limbsim.dynamics.solve_spd, unrolled)
+    ok = []
+    for j in range(n):
+        d = f"m{j}_{j}" + "".join(f" - l{j}_{k} * l{j}_{k} * d{k}" for k in range(j))
+        b(f"d{j} = {d}")
+        ok.append(f"d{j} > 0.0")
+        b(f"inv{j} = 1.0 / d{j}")
+        for i in range(j + 1, n):
+            v = f"m{j}_{i}" + "".join(f" - l{i}_{k} * l{j}_{k} * d{k}" for k in range(j))
+            b(f"l{i}_{j} = ({v}) * inv{j}")
     for i in range(n):
-        dx[i] = x[n + i]
-        dx[n + i] = ws[WS_ACC, i]
-    e = 2 * n + N_MUSCLE
-    dx[e] = p_diss
-    dx[e + 1] = p_active
-    dx[e + 2] = p_coupled
-    dx[e + 3] = p_muscle
-    return ok
+        b(f"y{i} = r{i}" + "".join(f" - l{i}_{k} * y{k}" for k in range(i)))
+    for i in range(n - 1, -1, -1):
+        b(f"acc{i} = y{i} / d{i}" + "".join(f" - l{k}_{i} * acc{k}" for k in range(i + 1, n)))
+    for i in range(n):
+        b(f"dx[{i}] = w{i}")
+        b(f"dx[{n + i}] = acc{i}")
+    b(f"dx[{m}] = da")
+    b(f"dx[{m + 1}] = dmu")
+    b(f"dx[{m + 2}] = de")
+    e = m + N_MUSCLE
+    b(f"dx[{e}] = {' - '.join(p_diss)}")
+    b(f"dx[{e + 1}] = {' + '.join(p_active)}")
+    b(f"dx[{e + 2}] = {' + '.join(p_coupled)}")
+    b(f"dx[{e + 3}] = p_muscle")
+    b(f"return {' and '.join(ok)}")
+    head = ["@kernel(inline=\"always\")",
+            f"def {name}(t, x, km, ws, dx):  # type: ignore[no-untyped-def]"]
+    return "\n".join(head + ["    " + line for line in body]) + "\n"
 
 
 @njit()
@@ -238,3 +286,17 @@ def energy_balance(km, x, ws):  # type: ignore[no-untyped-def]
     e = km[2].shape[0] * 2 + N_MUSCLE
     kin, pot, el = stored_energy(km, x, ws)
     return kin + pot + el + x[e] - x[e + 1] - x[e + 2] - x[e + 3]
+
+
+@njit()
+def energy_tolerance(km, x0, ws, fraction):  # type: ignore[no-untyped-def]
+    """``fraction`` of the run's energy scale (the sum of the gravity constants plus the initial
+    kinetic and elastic energy), J: how far the energy account may grow before a run counts as
+    diverging. inf when ``fraction`` <= 0 (no check)."""
+    if not fraction > 0.0:
+        return np.inf
+    kin, _, el = stored_energy(km, x0, ws)
+    scale = abs(kin) + abs(el) + 1e-6
+    for i in range(km[2].shape[0]):
+        scale += abs(km[2][i]) + abs(km[3][i])
+    return fraction * scale

@@ -19,12 +19,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from limbsim import dynamics
+from limbsim import codegen, dynamics
 from limbsim import rhs as rhs_mod
-from limbsim._jit import kernel, njit
+from limbsim._jit import njit
 from limbsim.rhs import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR, WS_QD
 
 FIXED_STEP = ("rk4", "semi-implicit-euler")
@@ -64,117 +65,6 @@ RK4_A = np.array([0.0, 0.5, 0.5, 1.0])
 RK4_B = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
 
 
-@kernel()
-def _step_rk4(t, x, dt, km, ws, Mw, K, xt, xn):  # type: ignore[no-untyped-def]
-    """One RK4 step from (t, x) into xn; K (4, nx) receives the stage slopes."""
-    nx = x.shape[0]
-    ok = True
-    for stage in range(4):
-        a = RK4_A[stage] * dt
-        for i in range(nx):
-            xt[i] = x[i] + a * K[stage - 1, i] if stage > 0 else x[i]
-        ok &= rhs_mod.rhs(t + RK4_C[stage] * dt, xt, km, ws, Mw, K[stage])
-    for i in range(nx):
-        acc = 0.0
-        for stage in range(4):
-            acc += RK4_B[stage] * K[stage, i]
-        xn[i] = x[i] + dt * acc
-    return ok
-
-
-@kernel()
-def _step_semi_implicit_euler(t, x, dt, km, ws, Mw, k1, xn):  # type: ignore[no-untyped-def]
-    n = km[2].shape[0]
-    ok = rhs_mod.rhs(t, x, km, ws, Mw, k1)
-    for i in range(n):
-        xn[n + i] = x[n + i] + dt * k1[n + i]
-        xn[i] = x[i] + dt * xn[n + i]
-    for i in range(2 * n, x.shape[0]):
-        xn[i] = x[i] + dt * k1[i]
-    return ok
-
-
-@kernel()
-def integrate_fixed(method, km, x, t0, dt, nsteps, save_every, settle_vel, settle_steps,
-                    energy_tol, out, ws, Mw, stages):  # type: ignore[no-untyped-def]
-    """Advance ``x0`` by ``nsteps`` fixed steps, saving every ``save_every``-th state in ``out``.
-
-    method 0 = RK4, 1 = semi-implicit Euler. ``settle_steps`` > 0 ends the run once every joint
-    speed has stayed below ``settle_vel`` (rad/s) for that many steps. Returns (status, number of
-    saved rows, steps taken, step where the settled window began or -1). The last state reached
-    is always saved."""
-    nx = x.shape[0]
-    n = km[2].shape[0]
-    K, xt, xn = stages[:4], stages[4], stages[5]
-    e0 = rhs_mod.energy_balance(km, x, ws)
-    for i in range(nx):
-        out[0, i] = x[i]
-    nsaved = 1
-    quiet = 0
-    status = OK
-    settle_start = -1
-    k = 0
-    while k < nsteps:
-        t = t0 + k * dt
-        if method == 0:
-            ok = _step_rk4(t, x, dt, km, ws, Mw, K, xt, xn)
-        else:
-            ok = _step_semi_implicit_euler(t, x, dt, km, ws, Mw, K[0], xn)
-        if not ok:
-            # M(theta) is positive definite for any finite state of a chain with positive
-            # masses; losing it numerically means the state has already run away
-            grown = not rhs_mod.energy_balance(km, x, ws) - e0 <= energy_tol
-            status = ENERGY_GROWTH if grown else SINGULAR
-            break
-        finite = True
-        for i in range(nx):
-            if not np.isfinite(xn[i]):
-                finite = False
-        if not finite:
-            status = NONFINITE
-            break
-        for i in range(nx):
-            x[i] = xn[i]
-        k += 1
-        if k % save_every == 0:
-            for i in range(nx):
-                out[nsaved, i] = x[i]
-            nsaved += 1
-        if k % ENERGY_CHECK_EVERY == 0 and rhs_mod.energy_balance(km, x, ws) - e0 > energy_tol:
-            status = ENERGY_GROWTH
-            break
-        if settle_steps > 0:
-            rhs_mod.joint_state(km, x, n, ws)
-            still = True
-            for i in range(n):
-                if abs(ws[WS_QD, i]) >= settle_vel:
-                    still = False
-            quiet = quiet + 1 if still else 0
-            if quiet >= settle_steps:
-                status = SETTLED
-                settle_start = k - quiet + 1
-                break
-    if k % save_every != 0:  # the last state reached, if it fell between saved steps
-        for i in range(nx):
-            out[nsaved, i] = x[i]
-        nsaved += 1
-    return status, nsaved, k, settle_start
-
-
-@njit()
-def energy_tolerance(km, x0, ws, fraction):  # type: ignore[no-untyped-def]
-    """``fraction`` of the run's energy scale (the sum of the gravity constants plus the initial
-    kinetic and elastic energy), J: how far the energy account may grow before a run counts as
-    diverging. inf when ``fraction`` <= 0 (no check)."""
-    if not fraction > 0.0:
-        return np.inf
-    kin, _, el = rhs_mod.stored_energy(km, x0, ws)
-    scale = abs(kin) + abs(el) + 1e-6
-    for i in range(km[2].shape[0]):
-        scale += abs(km[2][i]) + abs(km[3][i])
-    return fraction * scale
-
-
 _MESSAGES = {
     OK: "completed",
     SETTLED: "settled: every joint speed stayed below the threshold",
@@ -208,18 +98,18 @@ def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, dura
         Tolerances of the adaptive methods.
     """
     nsteps = int(round(duration / dt))
-    tol = energy_tolerance(km, np.ascontiguousarray(x0, float), rhs_mod.workspace(km[2].shape[0])[0],
-                           ENERGY_GROWTH_TOL if energy_check else 0.0)
+    ws = rhs_mod.workspace(km[2].shape[0])
+    tol = rhs_mod.energy_tolerance(km, np.ascontiguousarray(x0, float), ws,
+                                   ENERGY_GROWTH_TOL if energy_check else 0.0)
+    compiled = codegen.kernels_for(km)
     start = time.perf_counter()
     if solver in FIXED_STEP:
         out = np.empty((nsteps // save_every + 2, x0.shape[0]))
         settle_steps = int(round(settle_time / dt)) if settle_velocity is not None else 0
-        n = km[2].shape[0]
-        ws, Mw = rhs_mod.workspace(n)
         stages = np.empty((6, x0.shape[0]))
-        status, nsaved, k, settle_start = integrate_fixed(
+        status, nsaved, k, settle_start = compiled.integrate_fixed(
             FIXED_STEP.index(solver), km, np.array(x0, dtype=float), t0, dt, nsteps,
-            save_every, settle_velocity or 0.0, settle_steps, tol, out, ws, Mw, stages)
+            save_every, settle_velocity or 0.0, settle_steps, tol, out, ws, stages)
         steps = np.arange(nsaved) * save_every
         steps[-1] = min(steps[-1], k)
         t = t0 + steps * dt
@@ -228,25 +118,26 @@ def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, dura
         return Integration(t, out[:nsaved].copy(), int(status), _MESSAGES[int(status)], int(k),
                            int(nfev), settle, time.perf_counter() - start)
     if solver in ADAPTIVE:
-        return _integrate_adaptive(km, x0, solver, dt * save_every, duration, t0, settle_velocity,
-                                   settle_time, tol, rtol, atol, start)
+        return _integrate_adaptive(km, compiled.rhs, x0, solver, dt * save_every, duration, t0,
+                                   settle_velocity, settle_time, tol, rtol, atol, start)
     raise ValueError(f"unknown solver {solver!r}; choose one of {', '.join(INTEGRATORS)}")
 
 
-def _integrate_adaptive(km: tuple, x0: np.ndarray, solver: str, dt_out: float, duration: float,
-                        t0: float, settle_velocity: float | None, settle_time: float, tol: float,
-                        rtol: float, atol: float, start: float) -> Integration:
-    """solve_ivp with the compiled right-hand side; divergence and settling found on the output
-    grid, the result truncated there."""
+def _integrate_adaptive(km: tuple, rhs: Any, x0: np.ndarray, solver: str, dt_out: float,
+                        duration: float, t0: float, settle_velocity: float | None,
+                        settle_time: float, tol: float, rtol: float, atol: float,
+                        start: float) -> Integration:
+    """solve_ivp with the compiled right-hand side ``rhs``; divergence and settling found on
+    the output grid, the result truncated there."""
     from scipy.integrate import solve_ivp
 
     n = km[2].shape[0]
-    ws, Mw = rhs_mod.workspace(n)
+    ws = rhs_mod.workspace(n)
     singular = []
 
     def f(t: float, x: np.ndarray) -> np.ndarray:
         dx = np.empty_like(x)
-        if not rhs_mod.rhs(t, np.ascontiguousarray(x), km, ws, Mw, dx):
+        if not rhs(t, np.ascontiguousarray(x), km, ws, dx):
             singular.append(t)
             dx[:] = np.nan
         return dx
@@ -288,7 +179,7 @@ def _integrate_adaptive(km: tuple, x0: np.ndarray, solver: str, dt_out: float, d
 
 
 def _joint_vel(km: tuple, x: np.ndarray, n: int) -> np.ndarray:
-    ws, _ = rhs_mod.workspace(n)
+    ws = rhs_mod.workspace(n)
     rhs_mod.stored_energy(km, x, ws)  # fills the joint state rows
     return ws[WS_QD].copy()
 
@@ -303,7 +194,7 @@ def _spherical_rhs(D, J, mgd, x, dx):  # type: ignore[no-untyped-def]
 
 @njit()
 def integrate_spherical(D, J, mgd, x0, dt, nsteps, save_every, out):  # type: ignore[no-untyped-def]
-    """RK4 (the same tableau as :func:`_step_rk4`) for the course's two-angle knee.
+    """RK4 (the same tableau as :func:`limbsim.kernels.step_rk4`) for the course's two-angle knee.
 
     Returns (status, saved rows, steps taken); stops with SINGULAR where the azimuthal equation
     has no finite acceleration, NONFINITE if the state is lost."""

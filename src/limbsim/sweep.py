@@ -1067,7 +1067,7 @@ def settle_times(t: np.ndarray, qd_deg_s: np.ndarray, threshold_deg_s: float,
 
     ``qd_deg_s`` is (G, S, n) or (G, S). The resolution is the saving interval; with a
     decaying motion this is the start of the quiet window of the kernel's settle detection
-    (:func:`limbsim.solvers.integrate_fixed`).
+    (:func:`limbsim.kernels.integrate_fixed`).
     """
     v = np.abs(qd_deg_s)
     moving = (v >= threshold_deg_s).any(axis=2) if v.ndim == 3 else v >= threshold_deg_s
