@@ -267,13 +267,13 @@ def bench_floor(report: dict[str, Any]) -> None:
     """Cost of one RK4 step of the 3-link arm if only its arithmetic counted."""
     from numba import njit
 
-    from limbsim import trig
+    from limbsim import elementary
 
     @njit
     def trig_cost(x: np.ndarray) -> float:
         acc = 0.0
         for v in x:
-            s, c = trig.sincos(v)
+            s, c = elementary.sincos(v)
             acc += s + c
         return acc
 

@@ -26,7 +26,7 @@ from typing import Any
 import numba
 
 #: The modules whose compiled functions call each other.
-KERNEL_MODULES = ("_jit", "trig", "dynamics", "forces", "muscle", "rhs", "solvers", "kernels",
+KERNEL_MODULES = ("_jit", "elementary", "dynamics", "forces", "muscle", "rhs", "solvers", "kernels",
                   "codegen")
 
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from limbsim import trig
+from limbsim import elementary
 from limbsim._jit import njit
 
 
@@ -58,7 +58,7 @@ def gravity_entry(gs, gk, si, ci):  # type: ignore[no-untyped-def]
 def sincos(theta, s, c):  # type: ignore[no-untyped-def]
     """Fill ``s`` and ``c`` with sin and cos of ``theta``."""
     for i in range(theta.shape[0]):
-        s[i], c[i] = trig.sincos(theta[i])
+        s[i], c[i] = elementary.sincos(theta[i])
 
 
 @njit()
@@ -129,8 +129,8 @@ def kinetic_energy(A, B, theta, thd):  # type: ignore[no-untyped-def]
     for i in range(n):
         t += 0.5 * A[i, i] * thd[i] * thd[i]
         for j in range(i + 1, n):
-            d = theta[i] - theta[j]
-            t += mass_entry(A[i, j], B[i, j], np.sin(d), np.cos(d)) * thd[i] * thd[j]
+            sd, cd = elementary.sincos(theta[i] - theta[j])
+            t += mass_entry(A[i, j], B[i, j], sd, cd) * thd[i] * thd[j]
     return t
 
 
@@ -141,7 +141,8 @@ def potential_energy(Gs, Gk, theta):  # type: ignore[no-untyped-def]
     Zero reference: every joint at the level of the base joint."""
     v = 0.0
     for i in range(theta.shape[0]):
-        v -= Gs[i] * np.cos(theta[i]) - Gk[i] * np.sin(theta[i])
+        s, c = elementary.sincos(theta[i])
+        v -= Gs[i] * c - Gk[i] * s
     return v
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from limbsim import elementary
 from limbsim._jit import njit
 
 RAD2DEG = 180.0 / np.pi
@@ -37,8 +38,8 @@ def passive_elastic(k1, k2, k3, k4, phi1, phi2, q):  # type: ignore[no-untyped-d
     The first term resists extension below phi1, the second flexion above phi2 (restoring form;
     the course's printed ``+k3 exp(k4 (q - phi2))`` pushes past the limit, see DESIGN.md). A term
     with zero amplitude is zero (not 0 * exp(...), which overflows to NaN far past its limit)."""
-    lower = k1 * np.exp(-k2 * (q - phi1)) if k1 != 0.0 else 0.0
-    upper = k3 * np.exp(-k4 * (phi2 - q)) if k3 != 0.0 else 0.0
+    lower = k1 * elementary.exp(-k2 * (q - phi1)) if k1 != 0.0 else 0.0
+    upper = k3 * elementary.exp(-k4 * (phi2 - q)) if k3 != 0.0 else 0.0
     return lower - upper
 
 
@@ -53,13 +54,13 @@ def passive_elastic_energy(k1, k2, k3, k4, phi1, phi2, q):  # type: ignore[no-un
     if k1 == 0.0:
         pass
     elif k2 > 0.0:
-        u += k1 / k2 * np.exp(-k2 * (q - phi1))
+        u += k1 / k2 * elementary.exp(-k2 * (q - phi1))
     else:
         u -= k1 * (q - phi1)
     if k3 == 0.0:
         pass
     elif k4 > 0.0:
-        u += k3 / k4 * np.exp(-k4 * (phi2 - q))
+        u += k3 / k4 * elementary.exp(-k4 * (phi2 - q))
     else:
         u += k3 * (q - phi2)
     return u
@@ -75,7 +76,8 @@ def passive_damping(c, qd):  # type: ignore[no-untyped-def]
 def pd_target(offset, amplitude, omega, phase, t):  # type: ignore[no-untyped-def]
     """Target angle and velocity: q* = offset + A sin(omega t + phase), qd* = A omega cos(...)."""
     arg = omega * t + phase
-    return offset + amplitude * np.sin(arg), amplitude * omega * np.cos(arg)
+    s, c = elementary.sincos(arg)
+    return offset + amplitude * s, amplitude * omega * c
 
 
 @njit(inline="always")
@@ -114,11 +116,11 @@ def riener_edrich_1999(hip_deg, knee_deg, ankle_dorsi_deg):  # type: ignore[no-u
     pa = -ankle_dorsi_deg
     pk = knee_deg
     ph = hip_deg
-    mh = (np.exp(1.4655 - 0.0034 * pk - 0.0750 * ph)
-          - np.exp(1.3403 - 0.0226 * pk + 0.0305 * ph) + 8.072)
-    mk = (np.exp(1.800 - 0.0460 * pa - 0.0352 * pk + 0.0217 * ph)
-          - np.exp(-3.971 - 0.0004 * pa + 0.0495 * pk - 0.0128 * ph)
-          - 4.820 + np.exp(2.220 - 0.150 * pk))
-    ma = (np.exp(2.1016 - 0.0843 * pa - 0.0176 * pk)
-          - np.exp(-7.9763 + 0.1949 * pa + 0.0008 * pk) - 1.792)
+    mh = (elementary.exp(1.4655 - 0.0034 * pk - 0.0750 * ph)
+          - elementary.exp(1.3403 - 0.0226 * pk + 0.0305 * ph) + 8.072)
+    mk = (elementary.exp(1.800 - 0.0460 * pa - 0.0352 * pk + 0.0217 * ph)
+          - elementary.exp(-3.971 - 0.0004 * pa + 0.0495 * pk - 0.0128 * ph)
+          - 4.820 + elementary.exp(2.220 - 0.150 * pk))
+    ma = (elementary.exp(2.1016 - 0.0843 * pa - 0.0176 * pk)
+          - elementary.exp(-7.9763 + 0.1949 * pa + 0.0008 * pk) - 1.792)
     return mh, mk, -ma

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from limbsim import dynamics, forces, muscle, trig  # noqa: F401 (used by the generated code)
+from limbsim import dynamics, elementary, forces, muscle  # noqa: F401 (used by the generated code)
 from limbsim import rhs as rhs_mod
 from limbsim._jit import kernel, njit
 from limbsim.rhs import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR, WS_QD
@@ -81,6 +81,7 @@ def integrate_fixed(method, km, x, t0, dt, nsteps, save_every, settle_vel, settl
     status = OK
     settle_start = -1
     k = 0
+    to_save = save_every  # a countdown: a modulo by a run-time divisor costs ~40 cycles a step
     while k < nsteps:
         t = t0 + k * dt
         if method == 0:
@@ -103,10 +104,12 @@ def integrate_fixed(method, km, x, t0, dt, nsteps, save_every, settle_vel, settl
         for i in range(nx):
             x[i] = xn[i]
         k += 1
-        if k % save_every == 0:
+        to_save -= 1
+        if to_save == 0:
             for i in range(nx):
                 out[nsaved, i] = x[i]
             nsaved += 1
+            to_save = save_every
         if k % ENERGY_CHECK_EVERY == 0 and rhs_mod.energy_balance(km, x, ws) - e0 > energy_tol:
             status = ENERGY_GROWTH
             break
@@ -121,7 +124,7 @@ def integrate_fixed(method, km, x, t0, dt, nsteps, save_every, settle_vel, settl
                 status = SETTLED
                 settle_start = k - quiet + 1
                 break
-    if k % save_every != 0:  # the last state reached, if it fell between saved steps
+    if to_save != save_every:  # the last state reached, if it fell between saved steps
         for i in range(nx):
             out[nsaved, i] = x[i]
         nsaved += 1

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from limbsim import elementary
 from limbsim._jit import njit
 
 # muscle parameter row (km[10]), one muscle
@@ -73,11 +74,13 @@ _LN005 = np.log(0.05)
 def recruitment(kind, s_thr, s_sat, s):  # type: ignore[no-untyped-def]
     """u(s): ``tanh`` (course, kind 0) or ``linear`` threshold-saturation (Veltink 1992, kind 1).
 
-    No stimulus recruits nothing: u(0) = 0 exactly (the tanh curve alone gives 3e-7 there)."""
+    No stimulus recruits nothing: u(0) = 0 exactly (the tanh curve alone gives 3e-7 there).
+    0.5 tanh(15 (s - 0.5)) + 0.5 is evaluated as the identical logistic 1 / (1 + exp(-30 (s -
+    0.5))), one inline exp (:mod:`limbsim.elementary`) and exact at s = 0.5."""
     if s <= 0.0:
         return 0.0
     if kind == 0:
-        return 0.5 * np.tanh(15.0 * (s - 0.5)) + 0.5
+        return 1.0 / (1.0 + elementary.exp(-30.0 * (s - 0.5)))
     if s <= s_thr:
         return 0.0
     if s >= s_sat:
@@ -99,9 +102,9 @@ def force_length(kind, width, l_norm):  # type: ignore[no-untyped-def]
         x = d / width
         return 1.0 - x * x if abs(x) < 1.0 else 0.0
     if kind == 1:
-        return np.exp(-d * d / width)
+        return elementary.exp(-d * d / width)
     x = abs(d / width)
-    return np.exp(_LN005 * x * x * x)
+    return elementary.exp(_LN005 * x * x * x)
 
 
 @njit(inline="always")
@@ -119,7 +122,7 @@ def parallel_elastic(k_pe, e0, l_norm):  # type: ignore[no-untyped-def]
     """Passive parallel force / Fmax (Thelen 2003), zero below optimal length."""
     if l_norm <= 1.0:
         return 0.0
-    return (np.exp(k_pe * (l_norm - 1.0) / e0) - 1.0) / (np.exp(k_pe) - 1.0)
+    return (elementary.exp(k_pe * (l_norm - 1.0) / e0) - 1.0) / (elementary.exp(k_pe) - 1.0)
 
 
 @njit(inline="always")
@@ -127,7 +130,7 @@ def moment_arm(kind, r0, phi_max, q):  # type: ignore[no-untyped-def]
     """r(q), m: constant (0) or Geyer's r0 cos(pi - q - phi_max) (1)."""
     if kind == 0:
         return r0
-    return r0 * np.cos(np.pi - q - phi_max)
+    return r0 * elementary.sincos(np.pi - q - phi_max)[1]
 
 
 @njit(inline="always")
@@ -135,7 +138,8 @@ def fiber_length(kind, r0, phi_max, rho, l_opt, q_opt, q):  # type: ignore[no-un
     """l(q) = l_opt + rho * integral_{q_opt}^{q} r dq', m (rigid tendon)."""
     if kind == 0:
         return l_opt + rho * r0 * (q - q_opt)
-    return l_opt + rho * r0 * (np.sin(np.pi - q_opt - phi_max) - np.sin(np.pi - q - phi_max))
+    return l_opt + rho * r0 * (elementary.sincos(np.pi - q_opt - phi_max)[0]
+                               - elementary.sincos(np.pi - q - phi_max)[0])
 
 
 @njit(inline="always")
@@ -173,7 +177,7 @@ def open_loop_stimulus(st, series_t, series_s, t):  # type: ignore[no-untyped-de
     return 0.0
 
 
-@njit()
+@njit(inline="always")
 def stimulated_muscle(t, a, fitness, e_int, q, qd, mp, st, series_t, series_s):  # type: ignore[no-untyped-def]
     """The stimulated muscle at joint angle q and velocity qd (rad, rad/s), each stage above in
     turn: stimulus (open-loop profile, or PID on the angle limited to 0..1 with anti-windup),

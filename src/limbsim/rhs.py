@@ -152,7 +152,7 @@ def rhs_source(st: Structure, name: str, signals: bool) -> str:
     for i in range(n):
         b(f"th{i} = x[{i}]")
         b(f"w{i} = x[{n + i}]")
-        b(f"s{i}, c{i} = trig.sincos(th{i})")
+        b(f"s{i}, c{i} = elementary.sincos(th{i})")
         b(f"q{i} = sg[{i}] * (th{i} - {'base' if i == 0 else f'th{i - 1}'})")
         b(f"qd{i} = sg[{i}] * {'w0' if i == 0 else f'(w{i} - w{i - 1})'}")
         store(WS_SIN, i, f"s{i}")

@@ -115,7 +115,7 @@ def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, dura
         t = t0 + steps * dt
         nfev = k * (4 if solver == "rk4" else 1)
         settle = t0 + settle_start * dt if status == SETTLED else None
-        return Integration(t, out[:nsaved].copy(), int(status), _MESSAGES[int(status)], int(k),
+        return Integration(t, out[:nsaved], int(status), _MESSAGES[int(status)], int(k),
                            int(nfev), settle, time.perf_counter() - start)
     if solver in ADAPTIVE:
         return _integrate_adaptive(km, compiled.rhs, x0, solver, dt * save_every, duration, t0,

@@ -1,0 +1,77 @@
+"""The inline sin, cos and exp of the kernels against numpy (libm), in ulp, over wide ranges."""
+
+import numpy as np
+import pytest
+
+from limbsim import elementary
+from limbsim._jit import njit
+
+
+@njit()
+def _sincos_all(x, s, c):  # type: ignore[no-untyped-def]
+    for i in range(x.shape[0]):
+        s[i], c[i] = elementary.sincos(x[i])
+
+
+@njit()
+def _exp_all(x, out):  # type: ignore[no-untyped-def]
+    for i in range(x.shape[0]):
+        out[i] = elementary.exp(x[i])
+
+
+def _ulp_error(got: np.ndarray, want: np.ndarray) -> np.ndarray:
+    """|got - want| in units of the last place of want (with a floor at the smallest normal,
+    so values near zero are judged by their absolute error)."""
+    scale = np.spacing(np.maximum(np.abs(want), np.finfo(float).tiny))
+    return np.abs(got - want) / scale
+
+
+def test_sincos_within_one_ulp_of_libm_where_the_reduction_is_exact() -> None:
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.uniform(-10, 10, 200_000), rng.uniform(-1e5, 1e5, 200_000),
+                        np.arange(-64, 65) * np.pi / 4, [0.0, -0.0, 1e-300, 5e-324]])
+    s, c = np.empty_like(x), np.empty_like(x)
+    _sincos_all(x, s, c)
+    # judged against the larger of |sin|, |cos| near their zeros (absolute ~1 ulp of 1)
+    assert np.max(np.abs(s - np.sin(x))) < 2.3e-16
+    assert np.max(np.abs(c - np.cos(x))) < 2.3e-16
+    big = np.abs(np.sin(x)) > 0.5
+    assert np.max(_ulp_error(s[big], np.sin(x[big]))) <= 1.0
+    assert np.max(_ulp_error(c[~big], np.cos(x[~big]))) <= 1.0
+
+
+def test_sincos_beyond_the_reduction_limit_and_of_nonfinite_inputs_is_libms() -> None:
+    x = np.array([2e5, -3.7e9, 1e300, np.inf, -np.inf, np.nan])
+    s, c = np.empty_like(x), np.empty_like(x)
+    with np.errstate(invalid="ignore"):
+        _sincos_all(x, s, c)
+        np.testing.assert_array_equal(s, np.sin(x))
+        np.testing.assert_array_equal(c, np.cos(x))
+
+
+def test_exp_within_two_ulp_of_libm_over_its_whole_range() -> None:
+    rng = np.random.default_rng(1)
+    x = np.concatenate([rng.uniform(-5, 5, 200_000), rng.uniform(-745, 709.78, 200_000),
+                        np.arange(-64, 65) * np.log(2) / 32, [0.0, -0.0, 1e-300]])
+    got = np.empty_like(x)
+    _exp_all(x, got)
+    want = np.exp(x)
+    normal = want >= np.finfo(float).tiny
+    assert np.max(_ulp_error(got[normal], want[normal])) <= 2.0
+    # subnormal results: absolute error within a few of the smallest subnormals
+    assert np.max(np.abs(got[~normal] - want[~normal])) <= 4 * 5e-324
+
+
+@pytest.mark.parametrize(("x", "want"), [(709.78, np.exp(709.78)), (710.0, np.inf),
+                                         (-746.0, 0.0), (-745.0, np.exp(-745.0)),
+                                         (np.inf, np.inf), (-np.inf, 0.0)])
+def test_exp_at_the_ends_of_its_range(x: float, want: float) -> None:
+    got = np.empty(1)
+    _exp_all(np.array([x]), got)
+    assert got[0] == want
+
+
+def test_exp_of_nan_is_nan() -> None:
+    got = np.empty(1)
+    _exp_all(np.array([np.nan]), got)
+    assert np.isnan(got[0])
