@@ -187,18 +187,52 @@ def bench_opensim(chain: Any, q0: np.ndarray, q_limbsim: np.ndarray, steps: int
     return out
 
 
+class _SpringsAndPD:
+    """MuJoCo passive callback for arm-active-1: limbsim's elastic moments (the export's own
+    callback) plus the PD tracking torque of :func:`limbsim.forces.pd_torque` at
+    ``data.time`` (MuJoCo's RK4 sets it to each stage's time)."""
+
+    def __init__(self, elastic: Any, D: np.ndarray) -> None:
+        self.elastic = elastic
+        self.kp, self.kd, self.offset, self.amp, self.omega, self.phase, self.limit = D.T
+
+    def __call__(self, model: Any, data: Any) -> None:
+        self.elastic(model, data)
+        arg = self.omega * data.time + self.phase
+        target = self.offset + self.amp * np.sin(arg)
+        target_vel = self.amp * self.omega * np.cos(arg)
+        tau = self.kp * (target - data.qpos) + self.kd * (target_vel - data.qvel)
+        data.qfrc_passive[:] += np.clip(tau, -self.limit, self.limit)
+
+
 def bench_arm_springs_pd(report: dict[str, Any]) -> None:
     import limbsim
     from limbsim.batch import Batch
 
-    sc = limbsim.load_scenario("arm-active-1", ["simulation.duration_s=10"])
+    sc = limbsim.load_scenario("arm-active-1", ["simulation.duration_s=10",
+                                                f"simulation.dt_s={DT_S}"])
     b = Batch.from_scenario(sc)
     res = limbsim.run(sc)  # warm
     best = min(limbsim.run(sc).stats["wall_time_s"] for _ in range(REPEATS))
-    report["arm-springs-pd"] = {"limbsim_ns_per_step": best / 10_000 * 1e9,
-                                "note": "integration only; MuJoCo with a passive callback is "
-                                        "timed in the MuJoCo cross-check tests' model"}
-    del b, res
+    case: dict[str, Any] = {"limbsim_ns_per_step": best / 10_000 * 1e9}
+    try:
+        from limbsim.export.mjcf import installed_passive_callback, mujoco_passive_callback
+
+        passive = sc.resolved_passive()
+        model = mujoco_model(b.chain, passive)
+        q0 = np.radians([res[f"{j}_deg"][0] for j in b.chain.joints])
+        callback = _SpringsAndPD(mujoco_passive_callback(b.chain, passive), b.D)
+        with installed_passive_callback(callback):
+            wall, q_mj = mujoco_loop(model, q0, 10_000)
+    except ImportError:
+        report["arm-springs-pd"] = case
+        return
+    q_ls = np.radians([res[f"{j}_deg"][-1] for j in b.chain.joints])
+    case["mujoco_mj_step_with_callback_ns_per_step"] = wall / 10_000 * 1e9
+    case["ratio_mujoco_over_limbsim"] = case["mujoco_mj_step_with_callback_ns_per_step"] / case[
+        "limbsim_ns_per_step"]
+    case["max_abs_diff_rad_vs_mujoco"] = float(np.abs(q_ls - q_mj).max())
+    report["arm-springs-pd"] = case
 
 
 def bench_batch(report: dict[str, Any]) -> None:

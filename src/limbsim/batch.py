@@ -35,7 +35,6 @@ from limbsim import codegen, solvers
 from limbsim import rhs as rhs_mod
 from limbsim.model import Chain
 from limbsim.muscle import M_ON, MUSCLE_ROW, STIM_ROW
-from limbsim.result import JOINT_SIGNALS
 from limbsim.rhs import Structure
 from limbsim.simulation import (
     _STATUS,
@@ -57,12 +56,6 @@ _ACTIVE_FIELDS = ("kp", "kd", "offset", "amplitude", "omega", "phase", "limit")
 TORQUE_TERMS = ("passive", "gravity", "active", "coupled", "muscle")
 
 
-_ELASTIC, _DAMPING, _GRAVITY, _ACTIVE, _COUPLED, _MUSCLE = (
-    JOINT_SIGNALS.index(name) for name in (
-        "passive_elastic_torque_n_m", "passive_damping_torque_n_m", "gravity_torque_n_m",
-        "active_torque_n_m", "coupled_passive_torque_n_m", "muscle_torque_n_m"))
-
-
 def batch_torques(km: tuple, t: np.ndarray, states: np.ndarray, fa: np.ndarray,
                   fg: np.ndarray, P: np.ndarray, D: np.ndarray) -> dict[str, np.ndarray]:
     """Joint torques of G variants' saved states (G, S, state), N m, by term.
@@ -73,12 +66,10 @@ def batch_torques(km: tuple, t: np.ndarray, states: np.ndarray, fa: np.ndarray,
     Returns passive, gravity, and active, coupled, muscle where the model has them, each
     (G, S, n)."""
     P, D = np.ascontiguousarray(P), np.ascontiguousarray(D)
-    js = np.empty(states.shape[:2] + (km[2].shape[0], len(JOINT_SIGNALS)))
+    out = np.empty((len(TORQUE_TERMS), states.shape[0], states.shape[1], km[2].shape[0]))
     codegen.kernels(Structure.of(km, P, D)).torques_chunk(
         km, np.ascontiguousarray(fa, dtype=float), np.ascontiguousarray(fg, dtype=float), P, D,
-        np.ascontiguousarray(t), np.ascontiguousarray(states), js)
-    out = np.stack([js[..., _ELASTIC] + js[..., _DAMPING], js[..., _GRAVITY], js[..., _ACTIVE],
-                    js[..., _COUPLED], js[..., _MUSCLE]])
+        np.ascontiguousarray(t), np.ascontiguousarray(states), out)
     present = {"passive": True, "gravity": True,
                "active": bool(np.any(D[:, :, 0] != 0.0) or np.any(D[:, :, 1] != 0.0)),
                "coupled": bool(np.any(km[8] >= 0)), "muscle": bool(km[10][M_ON] != 0.0)}
@@ -223,7 +214,8 @@ class Batch:
         X0 = np.empty((N, self.nx))
         for v in range(N):
             X0[v] = initial_state(chain, q0[v], qd0[v])
-        nsave = nsteps // every + 2
+        # every `every`-th state and the last one reached (a run stopped early saves no more)
+        nsave = nsteps // every + 1 + (1 if nsteps % every else 0)
         states = np.empty((N, nsave, self.nx))
         status = np.empty(N, dtype=np.int64)
         steps = np.empty(N, dtype=np.int64)
@@ -245,9 +237,6 @@ class Batch:
             numba.set_num_threads(old)
         wall = time.perf_counter() - start
         t_steps = np.minimum(np.arange(nsave) * every, nsteps)
-        if nsteps % every == 0:
-            states = states[:, :-1]
-            t_steps = t_steps[:-1]
         names = np.array([_STATUS[int(s)] for s in status])
         return BatchResult(t=t_steps * dt, states=states, status=names, steps=steps,
                            joints=chain.joints, sigma=np.asarray(chain.sigma),

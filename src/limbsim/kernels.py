@@ -193,12 +193,28 @@ def run_chunk(method, km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nsteps, sa
                 out[v, r, i] = out[v, nsaved - 1, i]
 
 
+_ELASTIC, _DAMPING, _GRAVITY, _ACTIVE, _COUPLED, _MUSCLE = (
+    rhs_mod.JOINT_SIGNALS.index(name) for name in (
+        "passive_elastic_torque_n_m", "passive_damping_torque_n_m", "gravity_torque_n_m",
+        "active_torque_n_m", "coupled_passive_torque_n_m", "muscle_torque_n_m"))
+
+
 @njit(parallel=True)
-def torques_chunk(km, fa, fg, P, D, t, states, js):  # type: ignore[no-untyped-def]
-    """:func:`joint_signals` of saved batch states (G, S, state) into ``js`` (G, S, n,
-    len(JOINT_SIGNALS)), in parallel over variants scaled as in :func:`run_chunk`."""
+def torques_chunk(km, fa, fg, P, D, t, states, out):  # type: ignore[no-untyped-def]
+    """Joint torques of saved batch states (G, S, state) by term into ``out`` (5, G, S, n):
+    passive (elastic + damping), gravity, active, coupled and muscle, from
+    :func:`joint_signals`, in parallel over variants scaled as in :func:`run_chunk`."""
+    n = km[2].shape[0]
     for v in prange(states.shape[0]):
         kmv = (km[0] * fa[v], km[1] * fa[v], km[2] * fg[v], km[3] * fg[v], km[4], km[5], P[v],
                D[v], km[8], km[9], km[10], km[11], km[12], km[13])
+        js = np.empty((states.shape[1], n, len(rhs_mod.JOINT_SIGNALS)))
         mus = np.empty((states.shape[1], len(rhs_mod.MUSCLE_SIGNALS)))
-        joint_signals(kmv, t, states[v], js[v], mus)
+        joint_signals(kmv, t, states[v], js, mus)
+        for k in range(states.shape[1]):
+            for j in range(n):
+                out[0, v, k, j] = js[k, j, _ELASTIC] + js[k, j, _DAMPING]
+                out[1, v, k, j] = js[k, j, _GRAVITY]
+                out[2, v, k, j] = js[k, j, _ACTIVE]
+                out[3, v, k, j] = js[k, j, _COUPLED]
+                out[4, v, k, j] = js[k, j, _MUSCLE]

@@ -19,12 +19,8 @@ import numpy as np
 from limbsim import codegen
 from limbsim import rhs as rhs_mod
 from limbsim._jit import njit
+from limbsim.rhs import JOINT_SIGNALS
 
-#: Per-joint signal rows computed by :func:`limbsim.kernels.joint_signals`, in this order.
-JOINT_SIGNALS = ("deg", "vel_deg_s", "acc_deg_s2", "passive_elastic_torque_n_m",
-                 "passive_damping_torque_n_m", "coupled_passive_torque_n_m", "active_torque_n_m",
-                 "active_target_deg", "active_saturated", "muscle_torque_n_m",
-                 "gravity_torque_n_m", "net_torque_n_m")
 #: Energy columns computed by :func:`energy_signals`.
 ENERGY_SIGNALS = ("kinetic_energy_j", "potential_energy_j", "elastic_energy_j",
                   "dissipated_energy_j", "active_work_j", "coupled_work_j", "muscle_work_j",

@@ -59,6 +59,11 @@ MUSCLE_SIGNALS = ("stimulus", "stimulus_command", "recruitment_u", "activation_a
                   "force_length_factor", "force_velocity_factor", "parallel_elastic_factor",
                   "moment_arm_m", "muscle_force_n", "stimulus_saturated", "pid_error_rad")
 
+#: Per-joint signal rows computed by :func:`limbsim.kernels.joint_signals`, in this order.
+JOINT_SIGNALS = ("deg", "vel_deg_s", "acc_deg_s2", "passive_elastic_torque_n_m",
+                 "passive_damping_torque_n_m", "coupled_passive_torque_n_m", "active_torque_n_m",
+                 "active_target_deg", "active_saturated", "muscle_torque_n_m",
+                 "gravity_torque_n_m", "net_torque_n_m")
 #: Status codes shared by the kernels and :class:`limbsim.result.Result`.
 OK, NONFINITE, ENERGY_GROWTH, SINGULAR, SETTLED = 0, 1, 2, 3, 4
 
