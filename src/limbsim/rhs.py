@@ -127,7 +127,9 @@ class Structure:
                    coupled=(cidx[0], cidx[1], cidx[2]) if max(cidx) >= 0 else None)
 
     def key(self) -> str:
-        """A short name for file names: ``n3-e000-c111-p000-m-1-x`` style."""
+        """A short name for file names, e.g. ``n3-e000-c111-p000-m0-rx``: n segments, then per
+        joint elastic, damping and PD flags, the muscle's joint + 1 (0: none) and the coupled
+        model's hip, knee, ankle indices + 1 (``x``: off)."""
         def bits(flags: tuple[bool, ...]) -> str:
             return "".join("1" if f else "0" for f in flags)
         coupled = "x" if self.coupled is None else "".join(str(i + 1) for i in self.coupled)

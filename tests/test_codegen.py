@@ -1,0 +1,87 @@
+"""The generated, unrolled right-hand sides against the chain's own loop-and-array mechanics.
+
+limbsim.rhs.rhs_source writes M, V + G and the L D L^T solve out for each structure; here its
+accelerations are checked against :meth:`limbsim.model.Chain.accelerations` (closed-form loops
+and :func:`limbsim.dynamics.solve_spd`) at random states, with every joint moment of the
+structure acting, and the three generated variants (with and without signals, and a batch's
+wider structure whose extra terms are zero) are checked to give the same derivative.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from limbsim import codegen
+from limbsim.model import build_chain
+from limbsim.muscle import Muscle, Stimulation
+from limbsim.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
+from limbsim.rhs import WS_ACTIVE, WS_COUPLED, WS_DAMPING, WS_ELASTIC, WS_MUSCLE, Structure, workspace
+from limbsim.simulation import active_rows, coupled_rows, initial_state, kernel_model, passive_rows
+from limbsim.subject import Subject
+
+PD = {"kp": 40.0, "kd": 2.0, "offset_deg": 10.0, "amplitude_deg": 20.0, "frequency_hz": 0.7,
+      "phase_deg": 30.0, "torque_limit_n_m": 15.0}
+
+
+def _active(joints: tuple[str, ...]) -> dict:
+    from types import SimpleNamespace
+
+    return {j: SimpleNamespace(**PD) for j in joints}
+
+
+def _model(kind: str) -> tuple:
+    subject = Subject(70.0, 1.72)
+    if kind == "arm":
+        chain = build_chain("arm", subject, "course", 9.81)
+        km = kernel_model(chain, passive_rows(chain, COURSE_ARM_PASSIVE_NORMAL),
+                          active_rows(chain, _active(("elbow",))), coupled_rows(chain))
+    elif kind == "leg":  # off-axis foot (B != 0), coupled moments, PD at the hip
+        chain = build_chain("leg", subject, "winter", 9.81)
+        km = kernel_model(chain, passive_rows(chain, DAVY_AUDU_1987),
+                          active_rows(chain, _active(("hip",))),
+                          coupled_rows(chain, "riener-edrich-1999"))
+    else:  # the seated knee with a stimulated muscle
+        chain = build_chain("knee", subject, "winter", 9.81)
+        km = kernel_model(chain, passive_rows(chain, {"knee": DAVY_AUDU_1987["knee"]}),
+                          active_rows(chain, None), coupled_rows(chain), Muscle(),
+                          Stimulation("step", amplitude=0.8))
+    return chain, km
+
+
+@pytest.mark.parametrize("kind", ["arm", "leg", "knee"])
+def test_generated_accelerations_equal_the_chain_mechanics(kind: str) -> None:
+    chain, km = _model(kind)
+    compiled = codegen.kernels_for(km)
+    rng = np.random.default_rng(3)
+    ws = workspace(chain.n)
+    for _ in range(20):
+        q = rng.uniform(-1.2, 1.2, chain.n)
+        qd = rng.uniform(-4.0, 4.0, chain.n)
+        x = initial_state(chain, q, qd, activation=0.4)
+        dx = np.empty_like(x)
+        assert compiled.rhs_signals(0.37, x, km, ws, dx)
+        tau = ws[WS_ELASTIC] + ws[WS_DAMPING] + ws[WS_ACTIVE] + ws[WS_COUPLED] + ws[WS_MUSCLE]
+        assert np.any(tau != 0.0)
+        theta, thetadot = x[:chain.n], x[chain.n:2 * chain.n]
+        expected = chain.accelerations(theta, thetadot, chain.joint_jacobian().T @ tau)
+        np.testing.assert_allclose(dx[chain.n:2 * chain.n], expected, rtol=1e-12, atol=1e-9)
+        np.testing.assert_array_equal(dx[:chain.n], thetadot)
+
+
+@pytest.mark.parametrize("kind", ["arm", "leg", "knee"])
+def test_signals_and_a_wider_structure_give_the_same_derivative(kind: str) -> None:
+    chain, km = _model(kind)
+    narrow = Structure.of(km)
+    wide = replace(narrow, elastic=(True,) * chain.n, damping=(True,) * chain.n,
+                   pd=(True,) * chain.n)
+    x = initial_state(chain, np.full(chain.n, 0.3), np.full(chain.n, -0.8), activation=0.2)
+    out = []
+    for structure, name in ((narrow, "rhs"), (narrow, "rhs_signals"), (wide, "rhs")):
+        dx = np.empty_like(x)
+        assert getattr(codegen.kernels(structure), name)(0.21, x, km, workspace(chain.n), dx)
+        out.append(dx)
+    np.testing.assert_array_equal(out[0], out[1])
+    np.testing.assert_allclose(out[0], out[2], rtol=1e-15, atol=0.0)
