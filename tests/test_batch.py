@@ -6,23 +6,56 @@ import numpy as np
 import pytest
 
 import limbsim
+from limbsim import solvers
 from limbsim.batch import Batch
 from limbsim.model import build_chain
+from limbsim.rhs import Structure
+from limbsim.simulation import _STATUS, initial_state
 from limbsim.subject import Subject
 
 FAMILIES = ["arm-active-1", "arm-passive-normal", "leg-passive", "knee-pendulum", "knee-extension"]
 
 
 @pytest.mark.parametrize("name", FAMILIES)
-def test_batch_equals_single_run_bit_for_bit(name):
+def test_batch_equals_single_run(name):
+    """Bit for bit where the batch runs the single-run kernel per variant (muscle, PD); within
+    1e-13 rad where it runs the lanes-vectorized right-hand side (LLVM fuses multiply-adds
+    differently in vector code: a few ulp in practice). 70 variants: a full block of lanes and
+    a partial one."""
     duration = 1.0
     single = limbsim.run(name, [f"simulation.duration_s={duration}", "simulation.dt_s=0.001"])
-    batch = Batch.from_scenario(name).run(3, dt=1e-3, duration=duration, keep="every")
-    assert list(batch.status) == ["completed"] * 3
+    b = Batch.from_scenario(name)
+    batch = b.run(70, dt=1e-3, duration=duration, keep="every")
+    assert list(batch.status) == ["completed"] * 70
+    tol_deg = np.degrees(1e-13) if Structure.of(b.km).lanes else 0.0
     q = batch.joint_angles_deg()
     for i, j in enumerate(batch.joints):
-        for v in range(3):
-            np.testing.assert_array_equal(q[v, :, i], single[f"{j}_deg"])
+        for v in range(70):
+            np.testing.assert_allclose(q[v, :, i], single[f"{j}_deg"], rtol=0, atol=tol_deg)
+
+
+def test_lanes_that_stop_early_are_the_single_runs_exactly():
+    """In a block of vectorized lanes, variants that diverge are rerun by the single-run
+    kernel: their status, steps and saved states equal a single run's bit for bit."""
+    b = Batch.from_scenario("arm-passive-normal")
+    assert Structure.of(b.km).lanes
+    vel = np.zeros(70)
+    vel[[3, 66]] = [4e5, -6e5]  # far too fast for dt 1 ms: these two run away
+    res = b.run(70, initial_vel_deg_s={"elbow": vel}, dt=1e-3, duration=1.0, keep="every",
+                save_every=10)
+    assert set(res.status[[3, 66]]) <= {"diverged", "singular"}
+    assert set(np.delete(res.status, [3, 66])) == {"completed"}
+    for v in (3, 66):
+        q0 = np.radians([b.scenario_initial[0].get(j, 0.0) for j in b.chain.joints])
+        qd0 = np.radians([vel[v] if j == "elbow" else 0.0 for j in b.chain.joints])
+        single = solvers.integrate(b.km, initial_state(b.chain, q0, qd0), dt=1e-3,
+                                   duration=1.0, save_every=10)
+        assert res.status[v] == _STATUS[single.status]
+        assert res.steps[v] == single.nsteps
+        saved = single.x.shape[0]
+        np.testing.assert_array_equal(res.states[v, :saved], single.x)
+        np.testing.assert_array_equal(res.states[v, saved:], np.broadcast_to(
+            single.x[-1], res.states[v, saved:].shape))
 
 
 @pytest.mark.parametrize("kind, table", [("arm", "course"), ("leg", "winter"), ("knee", "winter"),

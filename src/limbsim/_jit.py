@@ -23,6 +23,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+import llvmlite.binding as llvm
 import numba
 
 #: The modules whose compiled functions call each other.
@@ -39,6 +40,14 @@ def _cache_dir() -> Path:
     root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return root / "limbsim" / "numba" / digest.hexdigest()[:16]
 
+
+#: LLVM's loop vectorizer gives up on a loop that needs more than 8 run-time checks that its
+#: arrays do not overlap; the batch kernels' loops over lanes read and write many arrays, so they
+#: would stay scalar. The checks stay in the code: arrays that do overlap take the scalar loop.
+LLVM_OPTIONS = ("-runtime-memory-check-threshold=4096", "-vectorize-memory-check-threshold=4096",
+                "-memory-check-merge-threshold=4096")
+for _option in LLVM_OPTIONS:
+    llvm.set_option("", _option)
 
 if not os.environ.get("NUMBA_CACHE_DIR"):
     setattr(numba.config, "CACHE_DIR", str(_cache_dir()))  # noqa: B010 (not in numba's stubs)

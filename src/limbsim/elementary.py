@@ -26,6 +26,9 @@ from limbsim._jit import njit
 REDUCTION_LIMIT = 1.0e5
 
 _TWO_OVER_PI = 6.36619772367581382433e-01
+#: 1.5 * 2^52: (y + _ROUND) - _ROUND is y rounded to the nearest integer for |y| < 2^51, as
+#: two additions (np.round is a call, which stops a loop over lanes from vectorizing)
+_ROUND = 6755399441055744.0
 # pi/2 split in three parts; the first two have trailing zero bits so k * part is exact.
 _PIO2_1 = 1.57079632673412561417e00
 _PIO2_2 = 6.07710050630396597660e-11
@@ -49,10 +52,24 @@ _C6 = -1.13596475577881948265e-11
 
 @njit(inline="always")
 def sincos(x):  # type: ignore[no-untyped-def]
-    """(sin x, cos x), accurate to ~1 ulp for |x| <= REDUCTION_LIMIT."""
+    """(sin x, cos x), accurate to ~1 ulp for |x| <= REDUCTION_LIMIT, libm's beyond."""
     if not abs(x) <= REDUCTION_LIMIT:  # also NaN
         return np.sin(x), np.cos(x)
-    k = np.round(x * _TWO_OVER_PI)
+    return _sincos_reduced(x)
+
+
+@njit(inline="always")
+def sincos_bounded(x):  # type: ignore[no-untyped-def]
+    """:func:`sincos` without the libm call, which keeps a loop over lanes vectorizable: NaN
+    beyond REDUCTION_LIMIT (the batch kernels rerun such a lane with :func:`sincos`)."""
+    s, c = _sincos_reduced(x)
+    inside = abs(x) <= REDUCTION_LIMIT
+    return (s if inside else np.nan), (c if inside else np.nan)
+
+
+@njit(inline="always")
+def _sincos_reduced(x):  # type: ignore[no-untyped-def]
+    k = (x * _TWO_OVER_PI + _ROUND) - _ROUND
     r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
     r = r - k * _PIO2_3T
     z = r * r
@@ -60,14 +77,14 @@ def sincos(x):  # type: ignore[no-untyped-def]
     hz = 0.5 * z
     w = 1.0 - hz
     c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    # quadrant k mod 4: (s, c), (c, -s), (-s, -c), (-c, s), as selects (a switch would stop a
+    # loop over lanes from vectorizing)
     quadrant = int(k) & 3
-    if quadrant == 0:
-        return s, c
-    if quadrant == 1:
-        return c, -s
-    if quadrant == 2:
-        return -s, -c
-    return -c, s
+    swap = (quadrant & 1) == 1
+    sin_x = c if swap else s
+    cos_x = s if swap else c
+    return (-sin_x if (quadrant & 2) == 2 else sin_x), (-cos_x if ((quadrant + 1) & 2) == 2
+                                                         else cos_x)
 
 
 #: exp overflows above this (the largest x with a finite exp x) and is 0 below EXP_MIN.
@@ -90,7 +107,7 @@ def exp(x):  # type: ignore[no-untyped-def]
         if x > EXP_MAX:
             return np.inf
         return 0.0 if x < EXP_MIN else x  # x is NaN
-    k = np.round(x * _INV_L)
+    k = (x * _INV_L + _ROUND) - _ROUND
     r = (x - k * _L_HI) - k * _L_LO
     p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0
                                                                           + r * (1.0 / 720.0))))))

@@ -16,7 +16,7 @@ from numba import prange
 from limbsim import dynamics, elementary, forces, muscle  # noqa: F401 (used by the generated code)
 from limbsim import rhs as rhs_mod
 from limbsim._jit import kernel, njit
-from limbsim.rhs import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR, WS_QD
+from limbsim.rhs import ENERGY_GROWTH, LANES, NONFINITE, OK, SETTLED, SINGULAR, WS_QD
 from limbsim.solvers import ENERGY_CHECK_EVERY, RK4_A, RK4_B, RK4_C
 
 # <generated right-hand sides>
@@ -213,3 +213,157 @@ def torques_chunk(km, fa, fg, P, D, t, states, out):  # type: ignore[no-untyped-
                 out[2, v, k, j] = js[k, j, _ACTIVE]
                 out[3, v, k, j] = js[k, j, _COUPLED]
                 out[4, v, k, j] = js[k, j, _MUSCLE]
+
+
+@kernel()
+def step_rk4_lanes(t, X, dt, lk, K, XT, XN, pivots):  # type: ignore[no-untyped-def]
+    """:func:`step_rk4` for :data:`limbsim.rhs.LANES` lanes at once, the same operations in the
+    same order per lane (flat lane arrays, see :func:`limbsim.rhs.rhs_source`); ``pivots``
+    (4 LANES) receives each stage's pivot test."""
+    nxw = X.shape[0]
+    for stage in range(4):
+        a = RK4_A[stage] * dt
+        if stage == 0:
+            for r in range(nxw):
+                XT[r] = X[r]
+        else:
+            for r in range(nxw):
+                XT[r] = X[r] + a * K[(stage - 1) * nxw + r]
+        rhs_lanes(t + RK4_C[stage] * dt, XT, lk, K[stage * nxw:(stage + 1) * nxw],  # type: ignore[name-defined]  # noqa: F821
+                  pivots[stage * LANES:(stage + 1) * LANES])
+    for r in range(nxw):
+        acc = 0.0
+        for stage in range(4):
+            acc += RK4_B[stage] * K[stage * nxw + r]
+        XN[r] = X[r] + dt * acc
+
+
+@kernel()
+def step_semi_implicit_euler_lanes(t, X, dt, lk, K, XN, pivots):  # type: ignore[no-untyped-def]
+    """:func:`step_semi_implicit_euler` for :data:`limbsim.rhs.LANES` lanes at once."""
+    nxw = X.shape[0]
+    n = lk[4].shape[0]
+    rhs_lanes(t, X, lk, K[:nxw], pivots[:LANES])  # type: ignore[name-defined]  # noqa: F821
+    for r in range(LANES, 4 * LANES):
+        pivots[r] = True
+    for i in range(n):
+        for l in range(LANES):
+            v = (n + i) * LANES + l
+            XN[v] = X[v] + dt * K[v]
+            XN[i * LANES + l] = X[i * LANES + l] + dt * XN[v]
+    for r in range(2 * n * LANES, nxw):
+        XN[r] = X[r] + dt * K[r]
+
+
+@njit(parallel=True)
+def run_chunk_lanes(method, km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nsteps, save_every,
+                    energy_frac, out, status, steps):  # type: ignore[no-untyped-def]
+    """:func:`run_chunk` with the variants in blocks of :data:`limbsim.rhs.LANES`, each block
+    advanced by the vectorized right-hand side ``rhs_lanes`` (a ``Structure.lanes`` structure).
+
+    Every lane does what :func:`integrate_fixed` does for its variant, operation for operation
+    (a last, partial block is padded with copies of its first variant). A lane that stops early
+    (a pivot, a non-finite state, the energy account) is taken out of the block and its variant
+    run again by :func:`integrate_fixed` itself, so that its status, steps and saved states are
+    exactly the single run's."""
+    N, nx = X0.shape
+    n = km[2].shape[0]
+    W = LANES
+    A0, B0, Gs0, Gk0 = km[0], km[1], km[2], km[3]
+    for block in prange((N + W - 1) // W):
+        lo = block * W
+        L = min(N, lo + W) - lo
+        # per lane as the scalar kernels take them (energy account, reruns), and flat with the
+        # lane last for the vector loads of rhs_lanes
+        AE, BE = np.empty((W, n, n)), np.empty((W, n, n))
+        GsE, GkE = np.empty((W, n)), np.empty((W, n))
+        A, B = np.empty(n * n * W), np.empty(n * n * W)
+        Gs, Gk = np.empty(n * W), np.empty(n * W)
+        PL, DL = np.empty(n * 7 * W), np.empty(n * 7 * W)
+        X = np.empty(nx * W)
+        e0, tol = np.empty(W), np.empty(W)
+        ws = np.zeros((rhs_mod.WS_ROWS, n))
+        x = np.empty(nx)
+        for l in range(W):
+            v = lo + (l if l < L else 0)
+            fa = scale_m[v] * scale_h[v] * scale_h[v]
+            fg = scale_m[v] * scale_h[v]
+            AE[l] = A0 * fa
+            BE[l] = B0 * fa
+            GsE[l] = Gs0 * fg
+            GkE[l] = Gk0 * fg
+            for i in range(n):
+                Gs[i * W + l], Gk[i * W + l] = GsE[l, i], GkE[l, i]
+                for j in range(n):
+                    A[(i * n + j) * W + l], B[(i * n + j) * W + l] = AE[l, i, j], BE[l, i, j]
+                for f in range(7):
+                    PL[(i * 7 + f) * W + l], DL[(i * 7 + f) * W + l] = P[v, i, f], D[v, i, f]
+            kmv = (AE[l], BE[l], GsE[l], GkE[l], km[4], km[5], P[v], D[v], km[8], km[9], MU[v],
+                   ST[v], km[12], km[13])
+            for i in range(nx):
+                X[i * W + l] = x[i] = X0[v, i]
+            tol[l] = rhs_mod.energy_tolerance(kmv, x, ws, energy_frac)
+            e0[l] = rhs_mod.energy_balance(kmv, x, ws)
+            if l < L:
+                for i in range(nx):
+                    out[v, 0, i] = x[i]
+        lk = (A, B, Gs, Gk, km[4], km[5], PL, DL, km[9])
+        K = np.empty(4 * nx * W)
+        XT, XN = np.empty(nx * W), np.empty(nx * W)
+        pivots = np.empty(4 * W, dtype=np.bool_)
+        alive = np.ones(W, dtype=np.bool_)
+        nsaved = 1
+        to_save = save_every
+        k = 0
+        while k < nsteps:
+            t = t0 + k * dt
+            if method == 0:
+                step_rk4_lanes(t, X, dt, lk, K, XT, XN, pivots)
+            else:
+                step_semi_implicit_euler_lanes(t, X, dt, lk, K, XN, pivots)
+            for l in range(W):
+                good = pivots[l] & pivots[W + l] & pivots[2 * W + l] & pivots[3 * W + l]
+                for i in range(nx):
+                    good &= np.isfinite(XN[i * W + l])
+                alive[l] &= good
+            for i in range(nx):
+                for l in range(W):
+                    X[i * W + l] = XN[i * W + l] if alive[l] else X[i * W + l]
+            k += 1
+            to_save -= 1
+            if to_save == 0:
+                for l in range(L):
+                    if alive[l]:
+                        for i in range(nx):
+                            out[lo + l, nsaved, i] = X[i * W + l]
+                nsaved += 1
+                to_save = save_every
+            if k % ENERGY_CHECK_EVERY == 0:
+                for l in range(L):
+                    if alive[l]:
+                        v = lo + l
+                        kmv = (AE[l], BE[l], GsE[l], GkE[l], km[4], km[5], P[v], D[v], km[8],
+                               km[9], MU[v], ST[v], km[12], km[13])
+                        for i in range(nx):
+                            x[i] = X[i * W + l]
+                        alive[l] = not rhs_mod.energy_balance(kmv, x, ws) - e0[l] > tol[l]
+        stages = np.empty((6, nx))
+        for l in range(L):
+            v = lo + l
+            if alive[l]:
+                if to_save != save_every:  # the last state, if it fell between saved steps
+                    for i in range(nx):
+                        out[v, nsaved, i] = X[i * W + l]
+                status[v] = OK
+                steps[v] = k
+                continue
+            kmv = (AE[l], BE[l], GsE[l], GkE[l], km[4], km[5], P[v], D[v], km[8], km[9], MU[v],
+                   ST[v], km[12], km[13])
+            x[:] = X0[v]
+            st, nsaved_v, kv, _ = integrate_fixed(method, kmv, x, t0, dt, nsteps, save_every, 0.0,
+                                                  0, tol[l], out[v], ws, stages)
+            status[v] = st
+            steps[v] = kv
+            for r in range(nsaved_v, out.shape[1]):
+                for i in range(nx):
+                    out[v, r, i] = out[v, nsaved_v - 1, i]

@@ -64,6 +64,10 @@ JOINT_SIGNALS = ("deg", "vel_deg_s", "acc_deg_s2", "passive_elastic_torque_n_m",
                  "passive_damping_torque_n_m", "coupled_passive_torque_n_m", "active_torque_n_m",
                  "active_target_deg", "active_saturated", "muscle_torque_n_m",
                  "gravity_torque_n_m", "net_torque_n_m")
+#: Lanes of the vectorized batch right-hand side: a multiple of the vector width (8 doubles with
+#: AVX-512) times LLVM's interleave factor (4), so every lane loop runs in its vector body.
+LANES = 64
+
 #: Status codes shared by the kernels and :class:`limbsim.result.Result`.
 OK, NONFINITE, ENERGY_GROWTH, SINGULAR, SETTLED = 0, 1, 2, 3, 4
 
@@ -126,6 +130,13 @@ class Structure:
                    muscle_joint=joints.pop() if joints else -1,
                    coupled=(cidx[0], cidx[1], cidx[2]) if max(cidx) >= 0 else None)
 
+    @property
+    def lanes(self) -> bool:
+        """True if the right-hand side has a form vectorized across batch lanes: every term but
+        the muscle (its stimulus profiles branch) and PD tracking (its target's sine would need
+        libm's large-argument path)."""
+        return self.muscle_joint < 0 and not any(self.pd)
+
     def key(self) -> str:
         """A short name for file names, e.g. ``n3-e000-c111-p000-m0-rx``: n segments, then per
         joint elastic, damping and PD flags, the muscle's joint + 1 (0: none) and the coupled
@@ -137,29 +148,50 @@ class Structure:
                 f"-m{self.muscle_joint + 1}-r{coupled}")
 
 
-def rhs_source(st: Structure, name: str, signals: bool) -> str:
+def rhs_source(st: Structure, name: str, signals: bool = False, lanes: bool = False) -> str:
     """Python source of the right-hand side of structure ``st``: ``name(t, x, km, ws, dx)``
     fills ``dx`` = f(t, x) and returns False if M is not positive definite. With ``signals``
     it also stores every term in the rows of ``ws`` (the WS_* and MS_* layout above), for
-    :func:`limbsim.result.build_columns`.
+    :func:`limbsim.result.build_columns`. With ``lanes`` it is ``name(t, X, lk, DX, OK)``
+    instead, the same sum for each of :data:`LANES` lanes: X and DX are flat (state row r of
+    lane l at ``r * LANES + l``), the lanes' parameters ``lk`` = (A, B, Gs, Gk, sigma, base, P,
+    D, coupled_fixed_deg) likewise (entry e of A, B, Gs, Gk, P, D in C order at ``e * LANES +
+    l``; sigma, base and the fixed angles shared), and ``OK[l]`` receives M's pivot test: a
+    branch-free loop that LLVM vectorizes across lanes (:func:`limbsim.kernels.run_chunk_lanes`).
 
     Every formula is a call of the scalar helpers of :mod:`limbsim.dynamics`,
     :mod:`limbsim.forces` and :mod:`limbsim.muscle`, which numba inlines; what is written out
     here is only the sum over segments and joints, unrolled for ``st.n``, and the L D L^T solve
     of :func:`limbsim.dynamics.solve_spd` unrolled likewise."""
+    if lanes and not st.lanes:
+        raise ValueError(f"{st} has no lanes form (a muscle or PD tracking)")
     n = st.n
     body: list[str] = []
     b = body.append
+    # lanes: flat arrays, row r of lane l at r * LANES + l. With a constant row stride LLVM
+    # sees that the rows of one array lie apart and merges their overlap checks into one per
+    # array pair (a run-time stride costs a check per pair of rows, ~1 us per call)
+    dims = {"A": (n, n), "B": (n, n), "Gs": (n,), "Gk": (n,), "P": (n, 7), "D": (n, 7)}
+
+    def x(i: int) -> str:  # state entry i (of lane l)
+        return f"X[{i * LANES} + l]" if lanes else f"x[{i}]"
+
+    def par(array: str, *index: int) -> str:  # a parameter (of lane l)
+        if not lanes:
+            return f"{array}[{', '.join(map(str, index))}]"
+        return f"{array}[{int(np.ravel_multi_index(index, dims[array])) * LANES} + l]"
 
     def store(row: int, col: int, value: str) -> None:
         if signals:
             b(f"ws[{row}, {col}] = {value}")
 
-    b("A, B, Gs, Gk, sg, base, P, D = km[0], km[1], km[2], km[3], km[4], km[5], km[6], km[7]")
+    if not lanes:
+        b("A, B, Gs, Gk, sg, base, P, D = km[0], km[1], km[2], km[3], km[4], km[5], km[6], km[7]")
+        b("cfix = km[9]")
     for i in range(n):
-        b(f"th{i} = x[{i}]")
-        b(f"w{i} = x[{n + i}]")
-        b(f"s{i}, c{i} = elementary.sincos(th{i})")
+        b(f"th{i} = {x(i)}")
+        b(f"w{i} = {x(n + i)}")
+        b(f"s{i}, c{i} = elementary.{'sincos_bounded' if lanes else 'sincos'}(th{i})")
         b(f"q{i} = sg[{i}] * (th{i} - {'base' if i == 0 else f'th{i - 1}'})")
         b(f"qd{i} = sg[{i}] * {'w0' if i == 0 else f'(w{i} - w{i - 1})'}")
         store(WS_SIN, i, f"s{i}")
@@ -167,34 +199,35 @@ def rhs_source(st: Structure, name: str, signals: bool) -> str:
         store(WS_Q, i, f"q{i}")
         store(WS_QD, i, f"qd{i}")
     # mass matrix and velocity-product + gravity terms (closed form, see limbsim.dynamics)
-    bias = [f"dynamics.gravity_entry(Gs[{i}], Gk[{i}], s{i}, c{i})" for i in range(n)]
+    bias = [f"dynamics.gravity_entry({par('Gs', i)}, {par('Gk', i)}, s{i}, c{i})" for i in range(n)]
     for i in range(n):
         for j in range(i + 1, n):
             b(f"s{i}_{j}, c{i}_{j} = dynamics.angle_difference(s{i}, c{i}, s{j}, c{j})")
-            b(f"m{i}_{j} = dynamics.mass_entry(A[{i}, {j}], B[{i}, {j}], s{i}_{j}, c{i}_{j})")
-            b(f"v{i}_{j} = dynamics.velocity_weight(A[{i}, {j}], B[{i}, {j}], s{i}_{j}, c{i}_{j})")
+            ab = f"{par('A', i, j)}, {par('B', i, j)}, s{i}_{j}, c{i}_{j}"
+            b(f"m{i}_{j} = dynamics.mass_entry({ab})")
+            b(f"v{i}_{j} = dynamics.velocity_weight({ab})")
             bias[i] += f" + v{i}_{j} * w{j} * w{j}"
             bias[j] += f" - v{i}_{j} * w{i} * w{i}"
     for i in range(n):
-        b(f"m{i}_{i} = A[{i}, {i}]")
+        b(f"m{i}_{i} = {par('A', i, i)}")
         b(f"g{i} = {bias[i]}")
     # joint moments
     terms: list[list[str]] = [[] for _ in range(n)]
     p_diss, p_active = ["0.0"], ["0.0"]
     for j in range(n):
         if st.elastic[j]:
-            b(f"te{j} = forces.passive_elastic(P[{j}, 1], P[{j}, 2], P[{j}, 3], P[{j}, 4], "
-              f"P[{j}, 5], P[{j}, 6], q{j})")
+            args = ", ".join(par("P", j, k) for k in range(1, 7))
+            b(f"te{j} = forces.passive_elastic({args}, q{j})")
             terms[j].append(f"te{j}")
         store(WS_ELASTIC, j, f"te{j}" if st.elastic[j] else "0.0")
         if st.damping[j]:
-            b(f"td{j} = forces.passive_damping(P[{j}, 0], qd{j})")
+            b(f"td{j} = forces.passive_damping({par('P', j, 0)}, qd{j})")
             terms[j].append(f"td{j}")
             p_diss.append(f"td{j} * qd{j}")
         store(WS_DAMPING, j, f"td{j}" if st.damping[j] else "0.0")
         if st.pd[j]:
-            b(f"ta{j}, sat{j} = forces.pd_torque(D[{j}, 0], D[{j}, 1], D[{j}, 2], D[{j}, 3], "
-              f"D[{j}, 4], D[{j}, 5], D[{j}, 6], t, q{j}, qd{j})")
+            args = ", ".join(par("D", j, k) for k in range(7))
+            b(f"ta{j}, sat{j} = forces.pd_torque({args}, t, q{j}, qd{j})")
             terms[j].append(f"ta{j}")
             p_active.append(f"ta{j} * qd{j}")
         store(WS_ACTIVE, j, f"ta{j}" if st.pd[j] else "0.0")
@@ -219,7 +252,7 @@ def rhs_source(st: Structure, name: str, signals: bool) -> str:
     p_coupled = ["0.0"]
     coupled_at = [""] * n
     if st.coupled is not None:
-        angles = [f"q{i} * forces.RAD2DEG" if i >= 0 else f"km[9][{k}]"
+        angles = [f"q{i} * forces.RAD2DEG" if i >= 0 else f"cfix[{k}]"
                   for k, i in enumerate(st.coupled)]
         b(f"mc0, mc1, mc2 = forces.riener_edrich_1999({', '.join(angles)})")
         for k, i in enumerate(st.coupled):
@@ -254,21 +287,24 @@ def rhs_source(st: Structure, name: str, signals: bool) -> str:
         b(f"y{i} = r{i}" + "".join(f" - l{i}_{k} * y{k}" for k in range(i)))
     for i in range(n - 1, -1, -1):
         b(f"acc{i} = y{i} / d{i}" + "".join(f" - l{k}_{i} * acc{k}" for k in range(i + 1, n)))
-    for i in range(n):
-        b(f"dx[{i}] = w{i}")
-        b(f"dx[{n + i}] = acc{i}")
-    b(f"dx[{m}] = da")
-    b(f"dx[{m + 1}] = dmu")
-    b(f"dx[{m + 2}] = de")
     e = m + N_MUSCLE
-    b(f"dx[{e}] = {' - '.join(p_diss)}")
-    b(f"dx[{e + 1}] = {' + '.join(p_active)}")
-    b(f"dx[{e + 2}] = {' + '.join(p_coupled)}")
-    b(f"dx[{e + 3}] = p_muscle")
-    b(f"return {' and '.join(ok)}")
+    rates = [f"w{i}" for i in range(n)] + [f"acc{i}" for i in range(n)] + [
+        "da", "dmu", "de", " - ".join(p_diss), " + ".join(p_active), " + ".join(p_coupled),
+        "p_muscle"]
+    assert len(rates) == e + N_QUAD
+    for i, rate in enumerate(rates):
+        b(f"DX[{i * LANES} + l] = {rate}" if lanes else f"dx[{i}] = {rate}")
+    if not lanes:
+        b(f"return {' and '.join(ok)}")
+        head = ["@kernel(inline=\"always\")",
+                f"def {name}(t, x, km, ws, dx):  # type: ignore[no-untyped-def]"]
+        return "\n".join(head + ["    " + line for line in body]) + "\n"
+    b(f"OK[l] = {' & '.join(f'({c})' for c in ok)}")
     head = ["@kernel(inline=\"always\")",
-            f"def {name}(t, x, km, ws, dx):  # type: ignore[no-untyped-def]"]
-    return "\n".join(head + ["    " + line for line in body]) + "\n"
+            f"def {name}(t, X, lk, DX, OK):  # type: ignore[no-untyped-def]",
+            "    A, B, Gs, Gk, sg, base, P, D, cfix = lk",
+            f"    for l in range({LANES}):"]
+    return "\n".join(head + ["        " + line for line in body]) + "\n"
 
 
 @njit()
