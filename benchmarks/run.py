@@ -242,7 +242,7 @@ def bench_batch(report: dict[str, Any]) -> None:
     b = Batch(chain, passive=_damping())
     n, steps = 10_000, 1000
     init = {j: np.full(n, v) for j, v in START_DEG.items()}
-    b.run(8, initial_deg={j: np.full(8, v) for j, v in START_DEG.items()}, duration=1.0)
+    b.run(64, initial_deg={j: np.full(64, v) for j, v in START_DEG.items()}, duration=1.0)
     wall = _best(lambda: b.run(n, initial_deg=init, duration=1.0, keep="final"), repeats=3)
     case: dict[str, Any] = {"limbsim_ns_per_sim_step": wall / (n * steps) * 1e9}
     try:

@@ -49,7 +49,7 @@ def sweep_child(runs: int, out: str) -> dict:
     from limbsim.batch import Batch
     from limbsim.sweep import read_sweep, run_sweep
 
-    Batch.from_scenario("knee-pendulum").run(2, duration=0.05, keep="every")
+    Batch.from_scenario("knee-pendulum").run(64, duration=0.05, keep="every")  # lanes too
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     start = time.perf_counter()
     report = run_sweep(population_spec(runs), out)
@@ -86,7 +86,7 @@ def bench_fit() -> dict:
     from limbsim.batch import Batch
     from limbsim.fit import fit_pendulum
 
-    Batch.from_scenario("knee-pendulum").run(2, duration=0.05, keep="every")
+    Batch.from_scenario("knee-pendulum").run(64, duration=0.05, keep="every")  # lanes too
     truth = {"c": 0.6, "k1": 8.0, "k3": 4.0}
     res = limbsim.run("knee-pendulum", [f"joints.knee.passive.{k}={v}" for k, v in truth.items()]
                       + ["simulation.duration_s=8", "simulation.dt_s=0.0005"])

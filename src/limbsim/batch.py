@@ -7,7 +7,8 @@ muscle and the stimulation. Each variant is integrated by
 parallel over variants with ``numba.prange``, in chunks so that memory stays bounded whatever N.
 The kernels are compiled for the union of the variants' terms (:class:`limbsim.rhs.Structure`):
 a variant without a term the others have adds an exact zero. Where the structure allows
-(no muscle, no PD tracking: ``Structure.lanes``) the variants run in blocks of
+(no muscle, no PD tracking: ``Structure.lanes``) and there are at least
+:data:`limbsim.rhs.LANES` variants, they run in blocks of
 :data:`limbsim.rhs.LANES` through a right-hand side vectorized across them (AVX-512 here, 5x
 the throughput of one variant at a time); they agree with single runs to a few ulp (LLVM fuses
 multiply-adds differently in vector code), and a variant that stops early is rerun by the
@@ -226,8 +227,10 @@ class Batch:
         steps = np.empty(N, dtype=np.int64)
         structure = Structure.of(self.km, P, D, MU)
         compiled = codegen.kernels(structure)
-        # the same integration, vectorized across variants where the structure allows it
-        run_chunk = compiled.run_chunk_lanes if structure.lanes else compiled.run_chunk
+        # the same integration, vectorized across variants where the structure allows it and
+        # there are enough of them (a block of fewer would mostly compute padding, on one core)
+        lanes = structure.lanes and N >= rhs_mod.LANES
+        run_chunk = compiled.run_chunk_lanes if lanes else compiled.run_chunk
         threads = workers or os.cpu_count() or 1
         old = numba.get_num_threads()
         max_threads = int(getattr(numba.config, "NUMBA_NUM_THREADS"))  # noqa: B009 (not in stubs)
