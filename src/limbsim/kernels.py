@@ -10,7 +10,6 @@ Single runs and batches call the same ``integrate_fixed``.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from numba import prange
 
@@ -65,8 +64,7 @@ def integrate_fixed(method, km, x, t0, dt, nsteps, save_every, settle_vel, settl
     method 0 = RK4, 1 = semi-implicit Euler. ``settle_steps`` > 0 ends the run once every joint
     speed has stayed below ``settle_vel`` (rad/s) for that many steps. Returns (status, number of
     saved rows, steps taken, step where the settled window began or -1). The last state reached
-    is always saved. ``method`` is compiled as a constant (only its step is in the code)."""
-    numba.literally(method)
+    is always saved."""
     nx = x.shape[0]
     n = km[2].shape[0]
     K, xt, xn = stages[:4], stages[4], stages[5]
