@@ -159,33 +159,43 @@ def joint_signals(km, t, X, out, mus):  # type: ignore[no-untyped-def]
             mus[k, i] = ws[rhs_mod.MS_S + i, 0]
 
 
+@njit(inline="always")
+def variant_model(km, A, B, Gs, Gk, P, D, MU, ST):  # type: ignore[no-untyped-def]
+    """The kernel model of one batch variant: its scaled chain constants and its own rows."""
+    return (A, B, Gs, Gk, km[4], km[5], P, D, km[8], km[9], MU, ST, km[12], km[13])
+
+
+@njit()
+def run_variant(method, kmv, x, t0, dt, nsteps, save_every, energy_tol, out_v, ws,
+                stages):  # type: ignore[no-untyped-def]
+    """One batch variant by :func:`integrate_fixed` into ``out_v`` (saved rows, state); the rows
+    after the last saved one repeat the last state (a run that stopped early). Returns
+    (status, steps taken)."""
+    st, nsaved, k, _ = integrate_fixed(method, kmv, x, t0, dt, nsteps, save_every, 0.0, 0,
+                                       energy_tol, out_v, ws, stages)
+    for r in range(nsaved, out_v.shape[0]):
+        out_v[r, :] = out_v[nsaved - 1, :]
+    return st, k
+
+
 @njit(parallel=True)
 def run_chunk(method, km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nsteps, save_every,
               energy_frac, out, status, steps):  # type: ignore[no-untyped-def]
     """Integrate every variant of a batch chunk with :func:`integrate_fixed`, in parallel over
     variants; variant v scales the chain by its subject factors (mass, height) and has its own
     passive, PD, muscle and stimulation rows (see :mod:`limbsim.batch`)."""
-    A0, B0, Gs0, Gk0, sigma, base = km[0], km[1], km[2], km[3], km[4], km[5]
-    cidx, cfix, series_t, series_s = km[8], km[9], km[12], km[13]
-    n = Gs0.shape[0]
+    n = km[2].shape[0]
     nx = X0.shape[1]
     for v in prange(X0.shape[0]):
         fa = scale_m[v] * scale_h[v] * scale_h[v]
         fg = scale_m[v] * scale_h[v]
-        kmv = (A0 * fa, B0 * fa, Gs0 * fg, Gk0 * fg, sigma, base, P[v], D[v], cidx, cfix, MU[v],
-               ST[v], series_t, series_s)
+        kmv = variant_model(km, km[0] * fa, km[1] * fa, km[2] * fg, km[3] * fg, P[v], D[v], MU[v],
+                            ST[v])
         ws = np.zeros((rhs_mod.WS_ROWS, n))
-        stages = np.empty((6, nx))
         x = X0[v].copy()
         tol = rhs_mod.energy_tolerance(kmv, x, ws, energy_frac)
-        st, nsaved, k, _ = integrate_fixed(method, kmv, x, t0, dt, nsteps, save_every, 0.0, 0,
-                                           tol, out[v], ws, stages)
-        status[v] = st
-        steps[v] = k
-        # rows after the last saved one repeat the last state (the run stopped early)
-        for r in range(nsaved, out.shape[1]):
-            for i in range(nx):
-                out[v, r, i] = out[v, nsaved - 1, i]
+        status[v], steps[v] = run_variant(method, kmv, x, t0, dt, nsteps, save_every, tol, out[v],
+                                          ws, np.empty((6, nx)))
 
 
 _ELASTIC, _DAMPING, _GRAVITY, _ACTIVE, _COUPLED, _MUSCLE = (
@@ -201,8 +211,8 @@ def torques_chunk(km, fa, fg, P, D, t, states, out):  # type: ignore[no-untyped-
     :func:`joint_signals`, in parallel over variants scaled as in :func:`run_chunk`."""
     n = km[2].shape[0]
     for v in prange(states.shape[0]):
-        kmv = (km[0] * fa[v], km[1] * fa[v], km[2] * fg[v], km[3] * fg[v], km[4], km[5], P[v],
-               D[v], km[8], km[9], km[10], km[11], km[12], km[13])
+        kmv = variant_model(km, km[0] * fa[v], km[1] * fa[v], km[2] * fg[v], km[3] * fg[v], P[v],
+                            D[v], km[10], km[11])
         js = np.empty((states.shape[1], n, len(rhs_mod.JOINT_SIGNALS)))
         mus = np.empty((states.shape[1], len(rhs_mod.MUSCLE_SIGNALS)))
         joint_signals(kmv, t, states[v], js, mus)
@@ -298,8 +308,7 @@ def run_chunk_lanes(method, km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nste
                     A[(i * n + j) * W + l], B[(i * n + j) * W + l] = AE[l, i, j], BE[l, i, j]
                 for f in range(7):
                     PL[(i * 7 + f) * W + l], DL[(i * 7 + f) * W + l] = P[v, i, f], D[v, i, f]
-            kmv = (AE[l], BE[l], GsE[l], GkE[l], km[4], km[5], P[v], D[v], km[8], km[9], MU[v],
-                   ST[v], km[12], km[13])
+            kmv = variant_model(km, AE[l], BE[l], GsE[l], GkE[l], P[v], D[v], MU[v], ST[v])
             for i in range(nx):
                 X[i * W + l] = x[i] = X0[v, i]
             tol[l] = rhs_mod.energy_tolerance(kmv, x, ws, energy_frac)
@@ -342,8 +351,8 @@ def run_chunk_lanes(method, km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nste
                 for l in range(L):
                     if alive[l]:
                         v = lo + l
-                        kmv = (AE[l], BE[l], GsE[l], GkE[l], km[4], km[5], P[v], D[v], km[8],
-                               km[9], MU[v], ST[v], km[12], km[13])
+                        kmv = variant_model(km, AE[l], BE[l], GsE[l], GkE[l], P[v], D[v],
+                                            MU[v], ST[v])
                         for i in range(nx):
                             x[i] = X[i * W + l]
                         alive[l] = not rhs_mod.energy_balance(kmv, x, ws) - e0[l] > tol[l]
@@ -357,13 +366,7 @@ def run_chunk_lanes(method, km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nste
                 status[v] = OK
                 steps[v] = k
                 continue
-            kmv = (AE[l], BE[l], GsE[l], GkE[l], km[4], km[5], P[v], D[v], km[8], km[9], MU[v],
-                   ST[v], km[12], km[13])
+            kmv = variant_model(km, AE[l], BE[l], GsE[l], GkE[l], P[v], D[v], MU[v], ST[v])
             x[:] = X0[v]
-            st, nsaved_v, kv, _ = integrate_fixed(method, kmv, x, t0, dt, nsteps, save_every, 0.0,
-                                                  0, tol[l], out[v], ws, stages)
-            status[v] = st
-            steps[v] = kv
-            for r in range(nsaved_v, out.shape[1]):
-                for i in range(nx):
-                    out[v, r, i] = out[v, nsaved_v - 1, i]
+            status[v], steps[v] = run_variant(method, kmv, x, t0, dt, nsteps, save_every, tol[l],
+                                              out[v], ws, stages)
