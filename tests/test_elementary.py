@@ -14,6 +14,12 @@ def _sincos_all(x, s, c):  # type: ignore[no-untyped-def]
 
 
 @njit()
+def _sincos_bounded_all(x, s, c):  # type: ignore[no-untyped-def]
+    for i in range(x.shape[0]):
+        s[i], c[i] = elementary.sincos_bounded(x[i])
+
+
+@njit()
 def _exp_all(x, out):  # type: ignore[no-untyped-def]
     for i in range(x.shape[0]):
         out[i] = elementary.exp(x[i])
@@ -47,6 +53,20 @@ def test_sincos_beyond_the_reduction_limit_and_of_nonfinite_inputs_is_libms() ->
         _sincos_all(x, s, c)
         np.testing.assert_array_equal(s, np.sin(x))
         np.testing.assert_array_equal(c, np.cos(x))
+
+
+def test_the_vectorizable_sincos_equals_sincos_and_is_nan_beyond_its_range() -> None:
+    x = np.concatenate([np.random.default_rng(2).uniform(-1e5, 1e5, 100_000),
+                        np.arange(-64, 65) * np.pi / 4, [1e5, -1e5]])
+    s, c, sb, cb = (np.empty_like(x) for _ in range(4))
+    _sincos_all(x, s, c)
+    _sincos_bounded_all(x, sb, cb)
+    np.testing.assert_array_equal(sb, s)
+    np.testing.assert_array_equal(cb, c)
+    far = np.array([1.0000001e5, -3e7, np.inf, np.nan])
+    sb, cb = np.empty_like(far), np.empty_like(far)
+    _sincos_bounded_all(far, sb, cb)
+    assert np.isnan(sb).all() and np.isnan(cb).all()
 
 
 def test_exp_within_two_ulp_of_libm_over_its_whole_range() -> None:

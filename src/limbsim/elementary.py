@@ -55,20 +55,38 @@ def sincos(x):  # type: ignore[no-untyped-def]
     """(sin x, cos x), accurate to ~1 ulp for |x| <= REDUCTION_LIMIT, libm's beyond."""
     if not abs(x) <= REDUCTION_LIMIT:  # also NaN
         return np.sin(x), np.cos(x)
-    return _sincos_reduced(x)
+    k, s, c = _sincos_reduced(x)
+    # the quadrant k mod 4 by branches: a simulated angle keeps its quadrant for many steps, so
+    # they are predicted (faster than the selects of sincos_bounded)
+    quadrant = int(k) & 3
+    if quadrant == 0:
+        return s, c
+    if quadrant == 1:
+        return c, -s
+    if quadrant == 2:
+        return -s, -c
+    return -c, s
 
 
 @njit(inline="always")
 def sincos_bounded(x):  # type: ignore[no-untyped-def]
-    """:func:`sincos` without the libm call, which keeps a loop over lanes vectorizable: NaN
-    beyond REDUCTION_LIMIT (the batch kernels rerun such a lane with :func:`sincos`)."""
-    s, c = _sincos_reduced(x)
+    """:func:`sincos` without the libm call and with the quadrant by selects, which keeps a loop
+    over lanes vectorizable: the same values, and NaN beyond REDUCTION_LIMIT (the batch kernels
+    rerun such a lane with :func:`sincos`)."""
+    k, s, c = _sincos_reduced(x)
+    quadrant = int(k) & 3
+    swap = (quadrant & 1) == 1
+    sin_x = c if swap else s
+    cos_x = s if swap else c
+    sin_x = -sin_x if (quadrant & 2) == 2 else sin_x
+    cos_x = -cos_x if ((quadrant + 1) & 2) == 2 else cos_x
     inside = abs(x) <= REDUCTION_LIMIT
-    return (s if inside else np.nan), (c if inside else np.nan)
+    return (sin_x if inside else np.nan), (cos_x if inside else np.nan)
 
 
 @njit(inline="always")
 def _sincos_reduced(x):  # type: ignore[no-untyped-def]
+    """(k, sin r, cos r) for x = k pi/2 + r, |r| <= pi/4 (|x| <= REDUCTION_LIMIT)."""
     k = (x * _TWO_OVER_PI + _ROUND) - _ROUND
     r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
     r = r - k * _PIO2_3T
@@ -77,14 +95,7 @@ def _sincos_reduced(x):  # type: ignore[no-untyped-def]
     hz = 0.5 * z
     w = 1.0 - hz
     c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
-    # quadrant k mod 4: (s, c), (c, -s), (-s, -c), (-c, s), as selects (a switch would stop a
-    # loop over lanes from vectorizing)
-    quadrant = int(k) & 3
-    swap = (quadrant & 1) == 1
-    sin_x = c if swap else s
-    cos_x = s if swap else c
-    return (-sin_x if (quadrant & 2) == 2 else sin_x), (-cos_x if ((quadrant + 1) & 2) == 2
-                                                         else cos_x)
+    return k, s, c
 
 
 #: exp overflows above this (the largest x with a finite exp x) and is 0 below EXP_MIN.
