@@ -191,7 +191,8 @@ class Batch:
         (every ``save_every``-th step). ``workers``: threads (default: all cores).
         """
         if solver not in solvers.FIXED_STEP:
-            raise ValueError(f"batch runs use a fixed-step solver: {', '.join(solvers.FIXED_STEP)}")
+            raise ValueError(f"solver {solver!r}: batch runs use a fixed-step solver, "
+                             f"{' or '.join(solvers.FIXED_STEP)}")
         if keep not in ("final", "every"):
             raise ValueError("keep must be 'final' or 'every'")
         N = int(n_variants)
@@ -226,7 +227,7 @@ class Batch:
         status = np.empty(N, dtype=np.int64)
         steps = np.empty(N, dtype=np.int64)
         structure = Structure.of(self.km, P, D, MU)
-        compiled = codegen.kernels(structure)
+        compiled = codegen.kernels(structure, solver)
         # the same integration, vectorized across variants where the structure allows it and
         # there are enough of them (a block of fewer would mostly compute padding, on one core)
         lanes = structure.lanes and N >= rhs_mod.LANES
@@ -239,10 +240,10 @@ class Batch:
         try:
             for lo in range(0, N, CHUNK):
                 hi = min(N, lo + CHUNK)
-                run_chunk(solvers.FIXED_STEP.index(solver), self.km, sm[lo:hi], sh[lo:hi],
-                          X0[lo:hi], P[lo:hi], D[lo:hi], MU[lo:hi], ST[lo:hi], 0.0, dt, nsteps,
-                          every, solvers.ENERGY_GROWTH_TOL if energy_check else 0.0,
-                          states[lo:hi], status[lo:hi], steps[lo:hi])
+                run_chunk(self.km, sm[lo:hi], sh[lo:hi], X0[lo:hi], P[lo:hi], D[lo:hi],
+                          MU[lo:hi], ST[lo:hi], 0.0, dt, nsteps, every,
+                          solvers.ENERGY_GROWTH_TOL if energy_check else 0.0, states[lo:hi],
+                          status[lo:hi], steps[lo:hi])
         finally:
             numba.set_num_threads(old)
         wall = time.perf_counter() - start

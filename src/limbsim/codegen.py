@@ -4,7 +4,7 @@
 ``run_chunk``, ``torques_chunk``, ``rhs``, ``rhs_signals``) for a :class:`limbsim.rhs.Structure`.
 Its source is the template :mod:`limbsim.kernels` with that structure's right-hand sides
 (:func:`limbsim.rhs.rhs_source`) written in place of its marked block. The source is written once into
-the JIT cache directory (``<cache>/compiled/``, named after the structure), so numba's on-disk
+the JIT cache directory (``<cache>/compiled/``, named after the structure and method), so numba's on-disk
 cache keeps its compiled code across processes like that of any other module: only a
 machine's first run of a structure compiles. The directory is per digest of the kernel sources
 (:mod:`limbsim._jit`), so editing the generator or the template starts afresh.
@@ -23,14 +23,25 @@ import numba
 
 from limbsim.rhs import Structure, rhs_source
 
-#: The template's block that each compiled copy replaces by its generated right-hand sides.
-BEGIN, END = "# <generated right-hand sides>\n", "# </generated right-hand sides>\n"
+#: The template's block that each compiled copy replaces by its generated code.
+BEGIN, END = "# <generated>\n", "# </generated>\n"
 
-_loaded: dict[Structure, ModuleType] = {}
+#: The step functions of the template (single run, lanes) for each fixed-step method of
+#: :data:`limbsim.solvers.FIXED_STEP`.
+STEPS = {"rk4": ("step_rk4", "step_rk4_lanes"),
+         "semi-implicit-euler": ("step_semi_implicit_euler", "step_semi_implicit_euler_lanes")}
+#: The copy whose method-independent functions (signals, torques, the adaptive solvers' rhs)
+#: every caller uses.
+DEFAULT_METHOD = "rk4"
+
+_loaded: dict[tuple[Structure, str], ModuleType] = {}
 
 
-def module_source(structure: Structure) -> str:
-    """The source of the kernels module of ``structure``."""
+def module_source(structure: Structure, method: str = DEFAULT_METHOD) -> str:
+    """The source of the kernels module of ``structure`` integrated by ``method``."""
+    if method not in STEPS:
+        raise ValueError(f"method {method!r} has no fixed-step kernels; choose one of "
+                         f"{', '.join(STEPS)}")
     template = (Path(__file__).with_name("kernels.py")).read_text()
     if template.count(BEGIN) != 1 or template.count(END) != 1:
         raise RuntimeError("limbsim/kernels.py must hold the generated block's markers once")
@@ -41,19 +52,22 @@ def module_source(structure: Structure) -> str:
                  + rhs_source(structure, "rhs_signals", signals=True))
     if structure.lanes:
         generated += "\n\n" + rhs_source(structure, "rhs_lanes", lanes=True)
+    step, step_lanes = STEPS[method]
+    generated += f"\n\nstep, step_lanes = {step}, {step_lanes}\n"
     return head + generated + tail
 
 
-def kernels(structure: Structure) -> ModuleType:
-    """The compiled kernels of ``structure`` (generated, written and imported once per
-    process; numba compiles each function on its first call or loads it from its cache)."""
-    mod = _loaded.get(structure)
+def kernels(structure: Structure, method: str = DEFAULT_METHOD) -> ModuleType:
+    """The compiled kernels of ``structure`` integrated by fixed-step ``method`` (generated,
+    written and imported once per process; numba compiles each function on its first call or
+    loads it from its cache)."""
+    mod = _loaded.get((structure, method))
     if mod is not None:
         return mod
-    name = f"limbsim_kernels_{structure.key()}"
+    source = module_source(structure, method)
+    name = f"limbsim_kernels_{structure.key()}-{method}"
     directory = Path(getattr(numba.config, "CACHE_DIR")) / "compiled"  # noqa: B009 (not in stubs)
     path = directory / f"{name}.py"
-    source = module_source(structure)
     if not path.exists() or path.read_text() != source:
         # written atomically: a parallel process sees the old file or the whole new one
         directory.mkdir(parents=True, exist_ok=True)
@@ -66,10 +80,10 @@ def kernels(structure: Structure) -> ModuleType:
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod
     spec.loader.exec_module(mod)
-    _loaded[structure] = mod
+    _loaded[(structure, method)] = mod
     return mod
 
 
-def kernels_for(km: tuple) -> ModuleType:
+def kernels_for(km: tuple, method: str = DEFAULT_METHOD) -> ModuleType:
     """The compiled kernels of kernel model ``km`` (see :mod:`limbsim.rhs`)."""
-    return kernels(Structure.of(km))
+    return kernels(Structure.of(km), method)

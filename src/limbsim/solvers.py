@@ -101,15 +101,15 @@ def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, dura
     ws = rhs_mod.workspace(km[2].shape[0])
     tol = rhs_mod.energy_tolerance(km, np.ascontiguousarray(x0, float), ws,
                                    ENERGY_GROWTH_TOL if energy_check else 0.0)
-    compiled = codegen.kernels_for(km)
-    start = time.perf_counter()
     if solver in FIXED_STEP:
+        compiled = codegen.kernels_for(km, solver)
+        start = time.perf_counter()
         out = np.empty((nsteps // save_every + 2, x0.shape[0]))
         settle_steps = int(round(settle_time / dt)) if settle_velocity is not None else 0
         stages = np.empty((6, x0.shape[0]))
         status, nsaved, k, settle_start = compiled.integrate_fixed(
-            FIXED_STEP.index(solver), km, np.array(x0, dtype=float), t0, dt, nsteps,
-            save_every, settle_velocity or 0.0, settle_steps, tol, out, ws, stages)
+            km, np.array(x0, dtype=float), t0, dt, nsteps, save_every, settle_velocity or 0.0,
+            settle_steps, tol, out, ws, stages)
         steps = np.arange(nsaved) * save_every
         steps[-1] = min(steps[-1], k)
         t = t0 + steps * dt
@@ -118,8 +118,10 @@ def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, dura
         return Integration(t, out[:nsaved], int(status), _MESSAGES[int(status)], int(k),
                            int(nfev), settle, time.perf_counter() - start)
     if solver in ADAPTIVE:
-        return _integrate_adaptive(km, compiled.rhs, x0, solver, dt * save_every, duration, t0,
-                                   settle_velocity, settle_time, tol, rtol, atol, start)
+        rhs = codegen.kernels_for(km).rhs
+        return _integrate_adaptive(km, rhs, x0, solver, dt * save_every, duration, t0,
+                                   settle_velocity, settle_time, tol, rtol, atol,
+                                   time.perf_counter())
     raise ValueError(f"unknown solver {solver!r}; choose one of {', '.join(INTEGRATORS)}")
 
 
