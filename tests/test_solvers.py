@@ -31,18 +31,30 @@ def final_angles(res, joints) -> np.ndarray:
     return np.radians([res[f"{j}_deg"][-1] for j in joints])
 
 
+#: PD tracking of a different sinusoid at each joint: a right-hand side that depends on time,
+#: whose targets the fixed-step kernels evaluate once per distinct stage time and reuse
+TRACKING = {j: SimpleNamespace(kp=kp, kd=kd, offset_deg=10.0, amplitude_deg=25.0,
+                               frequency_hz=f, phase_deg=ph, torque_limit_n_m=None)
+            for j, kp, kd, f, ph in (("shoulder", 60.0, 4.0, 0.9, 0.0),
+                                     ("elbow", 20.0, 1.0, 1.3, 40.0),
+                                     ("wrist", 2.0, 0.05, 2.1, -70.0))}
+
+
+@pytest.mark.parametrize("tracking", [False, True], ids=["damped", "pd-tracking"])
 @pytest.mark.parametrize("solver", ["rk4", "semi-implicit-euler"])
-def test_observed_order_matches_method(arm, solver):
-    """Slope of log(max error over 2 s) against log(dt) is the method's order (damped arm)."""
+def test_observed_order_matches_method(arm, solver, tracking):
+    """Slope of log(max error over 2 s) against log(dt) is the method's order (damped arm, and
+    with PD torques tracking sinusoids: a stage at the wrong time would lower RK4's order)."""
     pas = damping(shoulder=0.2, elbow=0.3, wrist=0.1)
-    ref = simulate(arm, initial_deg=ARM_START, passive=pas, solver="DOP853", dt=0.02,
-                   duration=2.0, rtol=1e-13, atol=1e-14)
+    active = TRACKING if tracking else None
+    ref = simulate(arm, initial_deg=ARM_START, passive=pas, active=active, solver="DOP853",
+                   dt=0.02, duration=2.0, rtol=1e-13, atol=1e-14)
     exact = np.column_stack([ref[f"{j}_deg"] for j in arm.joints])
     dts = [0.002, 0.001, 0.0005, 0.00025]
     errors = []
     for dt in dts:
-        res = simulate(arm, initial_deg=ARM_START, passive=pas, solver=solver, dt=dt,
-                       duration=2.0, save_every=int(round(0.02 / dt)))
+        res = simulate(arm, initial_deg=ARM_START, passive=pas, active=active, solver=solver,
+                       dt=dt, duration=2.0, save_every=int(round(0.02 / dt)))
         got = np.column_stack([res[f"{j}_deg"] for j in arm.joints])
         errors.append(np.abs(got - exact).max())
     slope = np.polyfit(np.log(dts), np.log(errors), 1)[0]

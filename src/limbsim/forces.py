@@ -81,13 +81,13 @@ def pd_target(offset, amplitude, omega, phase, t):  # type: ignore[no-untyped-de
 
 
 @njit(inline="always")
-def pd_torque(kp, kd, offset, amplitude, omega, phase, limit, t, q, qd):  # type: ignore[no-untyped-def]
-    """PD tracking torque, tau = kp (q* - q) + kd (qd* - qd), limited to +-limit, N m.
+def pd_torque(kp, kd, limit, target, target_vel, q, qd):  # type: ignore[no-untyped-def]
+    """PD tracking torque, tau = kp (q* - q) + kd (qd* - qd), limited to +-limit, N m, for the
+    target angle and velocity q*, qd* of :func:`pd_target`.
 
     Returns (tau, saturated). The course clamped this at +-50 N m silently; limbsim reports
     whether the limit was hit (``limit`` = inf means no limit)."""
-    qt, qdt = pd_target(offset, amplitude, omega, phase, t)
-    tau = kp * (qt - q) + kd * (qdt - qd)
+    tau = kp * (target - q) + kd * (target_vel - qd)
     if tau > limit:
         return limit, True
     if tau < -limit:

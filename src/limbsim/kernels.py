@@ -22,38 +22,47 @@ from limbsim.solvers import ENERGY_CHECK_EVERY, RK4_A, RK4_B, RK4_C
 
 
 @kernel()
-def step_rk4(t, x, dt, km, ws, stages):  # type: ignore[no-untyped-def]
-    """One RK4 step from (t, x) into ``stages[5]``; ``stages[:4]`` receive the stage slopes and
-    ``stages[4]`` the stage states."""
+def step_rk4(t, t_next, x, dt, km, ws, stages, targets):  # type: ignore[no-untyped-def]
+    """One RK4 step from (t, x) to t_next = t + dt into ``stages[5]``; ``stages[:4]`` receive the
+    stage slopes and ``stages[4]`` the stage states.
+
+    ``targets`` are the PD targets at t (``pd_targets``). Returns (ok, the targets at t_next),
+    which the next step takes for its first stage; the two stages at t + dt/2 share theirs. So
+    a step evaluates the targets' sines twice rather than four times."""
     nx = x.shape[0]
     K, xt, xn = stages[:4], stages[4], stages[5]
+    half = t + 0.5 * dt
+    at_half = pd_targets(half, km)  # type: ignore[name-defined]  # noqa: F821
+    at_next = pd_targets(t_next, km)  # type: ignore[name-defined]  # noqa: F821
     ok = True
     for stage in range(4):
         a = RK4_A[stage] * dt
         for i in range(nx):
             xt[i] = x[i] + a * K[stage - 1, i] if stage > 0 else x[i]
-        ok &= rhs(t + RK4_C[stage] * dt, xt, km, ws, K[stage])  # type: ignore[name-defined]  # noqa: F821
+        ts = t if stage == 0 else (half if stage < 3 else t_next)
+        tg = targets if stage == 0 else (at_half if stage < 3 else at_next)
+        ok &= rhs_at(ts, xt, km, ws, K[stage], tg)  # type: ignore[name-defined]  # noqa: F821
     for i in range(nx):
         acc = 0.0
         for stage in range(4):
             acc += RK4_B[stage] * K[stage, i]
         xn[i] = x[i] + dt * acc
-    return ok
+    return ok, at_next
 
 
 @kernel()
-def step_semi_implicit_euler(t, x, dt, km, ws, stages):  # type: ignore[no-untyped-def]
+def step_semi_implicit_euler(t, t_next, x, dt, km, ws, stages, targets):  # type: ignore[no-untyped-def]
     """v += a dt, then q += v dt into ``stages[5]``; the muscle and energy states by explicit
-    Euler (``stages[0]`` receives the slope)."""
+    Euler (``stages[0]`` receives the slope). ``targets`` and the result as :func:`step_rk4`'s."""
     n = km[2].shape[0]
     k1, xn = stages[0], stages[5]
-    ok = rhs(t, x, km, ws, k1)  # type: ignore[name-defined]  # noqa: F821
+    ok = rhs_at(t, x, km, ws, k1, targets)  # type: ignore[name-defined]  # noqa: F821
     for i in range(n):
         xn[n + i] = x[n + i] + dt * k1[n + i]
         xn[i] = x[i] + dt * xn[n + i]
     for i in range(2 * n, x.shape[0]):
         xn[i] = x[i] + dt * k1[i]
-    return ok
+    return ok, pd_targets(t_next, km)  # type: ignore[name-defined]  # noqa: F821
 
 
 @kernel()
@@ -77,9 +86,12 @@ def integrate_fixed(km, x, t0, dt, nsteps, save_every, settle_vel, settle_steps,
     settle_start = -1
     k = 0
     to_save = save_every  # a countdown: a modulo by a run-time divisor costs ~40 cycles a step
+    targets = pd_targets(t0, km)  # type: ignore[name-defined]  # noqa: F821
     while k < nsteps:
-        t = t0 + k * dt
-        ok = step(t, x, dt, km, ws, stages)  # type: ignore[name-defined]  # noqa: F821
+        # step k runs from t_k = t0 + k dt to t_{k+1}, both computed so (not t_k + dt), so that
+        # its targets at t_{k+1} are exactly those the next step needs at its start
+        ok, targets = step(t0 + k * dt, t0 + (k + 1) * dt, x, dt, km, ws, stages,  # type: ignore[name-defined]  # noqa: F821
+                           targets)
         if not ok:
             # M(theta) is positive definite for any finite state of a chain with positive
             # masses; losing it numerically means the state has already run away
@@ -368,7 +380,8 @@ def run_chunk_lanes(km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nsteps, save
 
 
 # <generated>
-# limbsim.codegen writes rhs(t, x, km, ws, dx), rhs_signals(t, x, km, ws, dx), rhs_lanes and the
-# method's step = step_rk4 or step_semi_implicit_euler (and step_lanes) here; the template
-# itself defines none of them, so its functions are never compiled on their own.
+# limbsim.codegen writes pd_targets(t, km), rhs(t, x, km, ws, dx), rhs_at(t, x, km, ws, dx, tg),
+# rhs_signals, rhs_lanes and the method's step = step_rk4 or step_semi_implicit_euler (and
+# step_lanes) here; the template itself defines none of them, so its functions are never
+# compiled on their own.
 # </generated>

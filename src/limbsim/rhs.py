@@ -148,9 +148,30 @@ class Structure:
                 f"-m{self.muscle_joint + 1}-r{coupled}")
 
 
+def targets_source(st: Structure) -> str:
+    """Python source of ``pd_targets(t, km)``: the PD targets (q*_j, qd*_j of
+    :func:`limbsim.forces.pd_target`) of every joint at time t, as a tuple of 2n floats (0.0
+    where a joint has no PD tracking). They depend on time only, so the integrators evaluate
+    them once per distinct stage time and pass them to ``rhs_at`` (:func:`rhs_source`)."""
+    body = ["D = km[7]"]
+    values = []
+    for j in range(st.n):
+        if st.pd[j]:
+            body.append(f"qt{j}, qdt{j} = forces.pd_target(D[{j}, 2], D[{j}, 3], D[{j}, 4], "
+                        f"D[{j}, 5], t)")
+            values += [f"qt{j}", f"qdt{j}"]
+        else:
+            values += ["0.0", "0.0"]
+    body.append(f"return ({', '.join(values)})")
+    head = ["@kernel(inline=\"always\")", "def pd_targets(t, km):  # type: ignore[no-untyped-def]"]
+    return "\n".join(head + ["    " + line for line in body]) + "\n"
+
+
 def rhs_source(st: Structure, name: str, signals: bool = False, lanes: bool = False) -> str:
     """Python source of the right-hand side of structure ``st``: ``name(t, x, km, ws, dx)``
-    fills ``dx`` = f(t, x) and returns False if M is not positive definite. With ``signals``
+    fills ``dx`` = f(t, x) and returns False if M is not positive definite, and
+    ``name_at(t, x, km, ws, dx, tg)`` does the same given the PD targets ``tg`` =
+    ``pd_targets(t, km)`` (:func:`targets_source`). With ``signals``
     it also stores every term in the rows of ``ws`` (the WS_* and MS_* layout above), for
     :func:`limbsim.result.build_columns`. With ``lanes`` it is ``name(t, X, lk, DX, OK)``
     instead, the same sum for each of :data:`LANES` lanes: X and DX are flat (state row r of
@@ -226,8 +247,9 @@ def rhs_source(st: Structure, name: str, signals: bool = False, lanes: bool = Fa
             p_diss.append(f"td{j} * qd{j}")
         store(WS_DAMPING, j, f"td{j}" if st.damping[j] else "0.0")
         if st.pd[j]:
-            args = ", ".join(par("D", j, k) for k in range(7))
-            b(f"ta{j}, sat{j} = forces.pd_torque({args}, t, q{j}, qd{j})")
+            gains = ", ".join(par("D", j, k) for k in (0, 1, 6))
+            b(f"ta{j}, sat{j} = forces.pd_torque({gains}, tg[{2 * j}], tg[{2 * j + 1}], q{j}, "
+              f"qd{j})")
             terms[j].append(f"ta{j}")
             p_active.append(f"ta{j} * qd{j}")
         store(WS_ACTIVE, j, f"ta{j}" if st.pd[j] else "0.0")
@@ -297,8 +319,11 @@ def rhs_source(st: Structure, name: str, signals: bool = False, lanes: bool = Fa
     if not lanes:
         b(f"return {' and '.join(ok)}")
         head = ["@kernel(inline=\"always\")",
-                f"def {name}(t, x, km, ws, dx):  # type: ignore[no-untyped-def]"]
-        return "\n".join(head + ["    " + line for line in body]) + "\n"
+                f"def {name}_at(t, x, km, ws, dx, tg):  # type: ignore[no-untyped-def]"]
+        wrapper = ["@kernel(inline=\"always\")",
+                   f"def {name}(t, x, km, ws, dx):  # type: ignore[no-untyped-def]",
+                   f"    return {name}_at(t, x, km, ws, dx, pd_targets(t, km))"]
+        return "\n".join(head + ["    " + line for line in body] + ["", ""] + wrapper) + "\n"
     b(f"OK[l] = {' & '.join(f'({c})' for c in ok)}")
     head = ["@kernel(inline=\"always\")",
             f"def {name}(t, X, lk, DX, OK):  # type: ignore[no-untyped-def]",
