@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +49,30 @@ LLVM_OPTIONS = ("-runtime-memory-check-threshold=4096", "-vectorize-memory-check
                 "-memory-check-merge-threshold=4096")
 for _option in LLVM_OPTIONS:
     llvm.set_option("", _option)
+
+
+
+def _import_arraymath_without_blas_probe() -> None:
+    """Import numba's array-math registry without its BLAS probe.
+
+    numba imports ``numba.np.arraymath`` on its first compile or cache load, and that module
+    probes for a BLAS by importing ``scipy.linalg`` (0.2 s, a fifth of a warm ``limbsim run``)
+    only to choose how it compiles ``np.correlate`` and ``np.convolve``, which no limbsim kernel
+    calls. Hiding ``scipy.linalg.cython_blas`` during that one import makes the probe fail fast;
+    those two functions then use numba's own loop. Everything else that needs BLAS (``np.dot``,
+    ``np.linalg``) probes again when it is compiled, and finds it. Nothing is hidden when
+    ``scipy.linalg`` is already imported (the probe is then free)."""
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    name = "scipy.linalg.cython_blas"
+    sys.modules[name] = None  # type: ignore[assignment]  # an import of it now fails at once
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        del sys.modules[name]
+
+
+_import_arraymath_without_blas_probe()
 
 if not os.environ.get("NUMBA_CACHE_DIR"):
     setattr(numba.config, "CACHE_DIR", str(_cache_dir()))  # noqa: B010 (not in numba's stubs)
