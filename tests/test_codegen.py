@@ -4,11 +4,16 @@ limbsim.rhs.rhs_source writes M, V + G and the L D L^T solve out for each struct
 accelerations are checked against :meth:`limbsim.model.Chain.accelerations` (closed-form loops
 and :func:`limbsim.dynamics.solve_spd`) at random states, with every joint moment of the
 structure acting, and the three generated variants (with and without signals, and a batch's
-wider structure whose extra terms are zero) are checked to give the same derivative.
+wider structure whose extra terms are zero) are checked to give the same derivative. A first
+run on an empty JIT cache compiles its result's kernels in a second process.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -85,3 +90,33 @@ def test_signals_and_a_wider_structure_give_the_same_derivative(kind: str) -> No
         out.append(dx)
     np.testing.assert_array_equal(out[0], out[1])
     np.testing.assert_allclose(out[0], out[2], rtol=1e-15, atol=0.0)
+
+
+COLD_RUN = """
+import json, sys
+import limbsim
+from limbsim import codegen
+from limbsim.result import energy_signals
+res = limbsim.run(limbsim.load_scenario("knee-pendulum", ["simulation.duration_s=0.5"]))
+signals = [m.joint_signals.stats for m in codegen._loaded.values()] + [energy_signals.stats]
+print(json.dumps({"hits": sum(sum(s.cache_hits.values()) for s in signals),
+                  "misses": sum(sum(s.cache_misses.values()) for s in signals),
+                  "knee_deg": res["knee_deg"].tolist(),
+                  "energy": res["total_energy_j"].tolist()}))
+"""
+
+
+def test_a_cold_run_compiles_its_columns_alongside_and_gives_the_same_result(tmp_path) -> None:
+    """With an empty JIT cache the parent never compiles the columns' kernels itself: a forked
+    child has compiled them into the cache while the parent integrated (codegen.
+    compiling_alongside), and the parent loaded them. The columns equal a warm process's."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    out = subprocess.run([sys.executable, "-c", COLD_RUN], env=env, capture_output=True,
+                         text=True, check=True, timeout=300)
+    cold = json.loads(out.stdout)
+    assert cold["misses"] == 0 and cold["hits"] == 2, out.stderr
+    import limbsim
+
+    res = limbsim.run(limbsim.load_scenario("knee-pendulum", ["simulation.duration_s=0.5"]))
+    assert cold["knee_deg"] == res["knee_deg"].tolist()
+    assert cold["energy"] == res["total_energy_j"].tolist()

@@ -16,6 +16,9 @@ import importlib.util
 import os
 import sys
 import tempfile
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 
@@ -35,6 +38,9 @@ STEPS = {"rk4": ("step_rk4", "step_rk4_lanes"),
 DEFAULT_METHOD = "rk4"
 
 _loaded: dict[tuple[Structure, str], ModuleType] = {}
+#: Copies this process wrote: new on this machine (or its cache), so nothing of them is cached.
+_written: set[tuple[Structure, str]] = set()
+_lock = threading.Lock()
 
 
 def module_source(structure: Structure, method: str = DEFAULT_METHOD) -> str:
@@ -65,6 +71,13 @@ def kernels(structure: Structure, method: str = DEFAULT_METHOD) -> ModuleType:
     mod = _loaded.get((structure, method))
     if mod is not None:
         return mod
+    with _lock:  # threads of one process (the app's workers) load one module object
+        mod = _loaded.get((structure, method))
+        return mod if mod is not None else _load(structure, method)
+
+
+def _load(structure: Structure, method: str) -> ModuleType:
+    """Generate, write (if it changed) and import the kernels module of ``structure``."""
     source = module_source(structure, method)
     name = f"limbsim_kernels_{structure.key()}-{method}"
     directory = Path(getattr(numba.config, "CACHE_DIR")) / "compiled"  # noqa: B009 (not in stubs)
@@ -76,6 +89,7 @@ def kernels(structure: Structure, method: str = DEFAULT_METHOD) -> ModuleType:
         with os.fdopen(fd, "w") as f:
             f.write(source)
         os.replace(tmp, path)
+        _written.add((structure, method))
     spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
@@ -88,3 +102,54 @@ def kernels(structure: Structure, method: str = DEFAULT_METHOD) -> ModuleType:
 def kernels_for(km: tuple, method: str = DEFAULT_METHOD) -> ModuleType:
     """The compiled kernels of kernel model ``km`` (see :mod:`limbsim.rhs`)."""
     return kernels(Structure.of(km), method)
+
+
+#: How long a parent waits for a child of :func:`compiling_alongside`, s (its compile takes a
+#: few seconds; a child stuck on a lock inherited from the fork must not hang the parent).
+ALONGSIDE_TIMEOUT_S = 120.0
+
+
+@contextmanager
+def compiling_alongside(structure: Structure, warm: Callable[[], object]) -> Iterator[None]:
+    """Run ``warm`` in a forked child process while the body runs, if this process has just
+    written the kernels of ``structure`` (so none of them is cached yet).
+
+    numba compiles with a global lock, so one process compiles on one core. On a machine's
+    first run of a structure the body compiles the integrator while the child compiles what
+    ``warm`` calls (the result's signal kernels, 1.8 s of a cold ``limbsim run``) into the
+    shared on-disk cache, from which the parent then loads them. Waits for the child at the
+    end; its failure only means the parent compiles for itself. Does nothing on a warm cache,
+    off Linux, or with other threads running (a fork copies no thread but their locks)."""
+    kernels(structure)
+    key = (structure, DEFAULT_METHOD)
+    if key not in _written or not sys.platform.startswith("linux") or (
+            threading.active_count() > 1):
+        yield
+        return
+    _written.discard(key)
+    pid = os.fork()
+    if pid == 0:  # the child: compile, cache, leave without running the parent's exit handlers
+        code = 1
+        try:
+            warm()
+            code = 0
+        finally:
+            os._exit(code)
+    try:
+        yield
+    finally:
+        _wait(pid, ALONGSIDE_TIMEOUT_S)
+
+
+def _wait(pid: int, timeout: float) -> None:
+    """Reap child ``pid``, killing it if it has not ended within ``timeout`` s."""
+    import time
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        done, _ = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return
+        time.sleep(0.005)
+    os.kill(pid, 9)
+    os.waitpid(pid, 0)

@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from limbsim import solvers
+from limbsim import codegen, solvers
 from limbsim.errors import SimulationError
 from limbsim.forces import RAD2DEG
 from limbsim.model import Chain, SphericalKnee, build_chain
 from limbsim.muscle import MUSCLE_ROW, Muscle, Stimulation
 from limbsim.result import Result, build_columns
-from limbsim.rhs import ENERGY_GROWTH, N_QUAD, NONFINITE, SETTLED, SINGULAR
+from limbsim.rhs import ENERGY_GROWTH, N_QUAD, NONFINITE, SETTLED, SINGULAR, Structure
 
 _STATUS = {0: "completed", SETTLED: "settled", NONFINITE: "diverged", ENERGY_GROWTH: "diverged",
            SINGULAR: "singular"}
@@ -135,16 +135,22 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
                       stimulation)
     x0 = initial_state(chain, q0, qd0, initial_activation)
     settle = math.radians(settle_velocity_deg_s) if settle_velocity_deg_s is not None else None
-    out = solvers.integrate(km, x0, solver=solver, dt=dt, duration=duration,
-                            save_every=save_every, settle_velocity=settle,
-                            settle_time=settle_time_s, energy_check=energy_check, rtol=rtol,
-                            atol=atol)
-    columns = build_columns(km, chain.joints, out.t, out.x,
-                            has_active=[bool(D[j, 0] or D[j, 1]) for j in range(chain.n)],
-                            has_limit=[bool(math.isfinite(D[j, 6]) and (D[j, 0] or D[j, 1]))
-                                       for j in range(chain.n)],
-                            coupled=coupled != "none",
-                            muscle_joint=chain.joints.index(muscle.joint) if muscle else None)
+
+    def columns_of(t: np.ndarray, x: np.ndarray) -> dict[str, np.ndarray]:
+        return build_columns(km, chain.joints, t, x,
+                             has_active=[bool(D[j, 0] or D[j, 1]) for j in range(chain.n)],
+                             has_limit=[bool(math.isfinite(D[j, 6]) and (D[j, 0] or D[j, 1]))
+                                        for j in range(chain.n)],
+                             coupled=coupled != "none",
+                             muscle_joint=chain.joints.index(muscle.joint) if muscle else None)
+
+    # a first run of this structure compiles the columns' kernels alongside the integrator
+    with codegen.compiling_alongside(Structure.of(km), lambda: columns_of(np.zeros(1), x0[None])):
+        out = solvers.integrate(km, x0, solver=solver, dt=dt, duration=duration,
+                                save_every=save_every, settle_velocity=settle,
+                                settle_time=settle_time_s, energy_check=energy_check, rtol=rtol,
+                                atol=atol)
+    columns = columns_of(out.t, out.x)
     status = _STATUS[out.status]
     message = out.message
     if status in ("diverged", "singular"):
