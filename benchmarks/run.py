@@ -2,8 +2,9 @@
 
 Every comparison runs the same model with the same integrator and step in this one process;
 these machines are noisy, so each timing is the best of ``REPEATS`` and ratios are computed
-within the run. Results are printed as a table and written to ``benchmarks/results.json`` so
-that they can be compared across commits.
+within the run. Results are printed as a table, followed by each target of issue #7 (``TARGETS``)
+as met or missed by how much, and written to ``benchmarks/results.json`` so that they can be
+compared across commits.
 
 Cases (issues 3, 4 and 7):
 - arm: the course arm (BW 70 kg, BH 1.72 m) with joint damping c = 0.2/0.3/0.1 N m s/rad from
@@ -16,7 +17,8 @@ Cases (issues 3, 4 and 7):
   ``mujoco.rollout`` with 2 threads;
 - knee-extension: 10 s at 1 ms with muscle, activation and passive moments;
 - knee-pendulum: limbsim against MuJoCo (passive moment in a callback);
-- cli: ``limbsim run knee-pendulum --no-figures`` wall time, cold (empty JIT cache) and warm;
+- cli: ``limbsim run knee-pendulum --no-figures`` wall time, cold (an empty JIT cache, best of
+  two) and warm;
 - floor: an arithmetic floor for one RK4 step of the arm (measured cost of its transcendental
   calls, square roots and divisions, plus its flops), and each limbsim time's ratio to it.
 """
@@ -39,7 +41,17 @@ REPEATS = 5
 DT_S = 1e-3
 START_DEG = {"shoulder": 35.0, "elbow": -15.0, "wrist": -10.0}
 DAMPING = {"shoulder": 0.2, "elbow": 0.3, "wrist": 0.1}
-TARGETS_NS = {"arm": 250.0, "arm-springs-pd": 450.0, "batch": 60.0}
+#: Issue #7's targets: (case, measure, bound, "max" for an upper or "min" for a lower bound).
+TARGETS = (("arm", "limbsim_ns_per_step", 250.0, "max"),
+           ("arm", "ratio_rollout_over_limbsim", 20.0, "min"),
+           ("arm", "max_abs_diff_rad_vs_mujoco", 1e-10, "max"),
+           ("arm-springs-pd", "limbsim_ns_per_step", 450.0, "max"),
+           ("arm-springs-pd", "max_abs_diff_rad_vs_mujoco", 1e-10, "max"),
+           ("batch", "limbsim_ns_per_sim_step", 60.0, "max"),
+           ("batch", "ratio_rollout_over_limbsim", 40.0, "min"),
+           ("knee-extension", "limbsim_10s_ms", 3.0, "max"),
+           ("cli_knee_pendulum", "warm_s", 1.0, "max"),
+           ("cli_knee_pendulum", "cold_s", 6.0, "max"))
 RESULTS = Path(__file__).with_name("results.json")
 
 
@@ -261,7 +273,7 @@ def bench_knee(report: dict[str, Any]) -> None:
     sc = limbsim.load_scenario("knee-extension", ["simulation.duration_s=10"])
     limbsim.run(sc)
     ext = min(limbsim.run(sc).stats["wall_time_s"] for _ in range(REPEATS))
-    report["knee-extension"] = {"limbsim_10s_ms": ext * 1e3, "target_ms": 3.0}
+    report["knee-extension"] = {"limbsim_10s_ms": ext * 1e3}
     pend = limbsim.load_scenario("knee-pendulum")
     limbsim.run(pend)
     pw = min(limbsim.run(pend).stats["wall_time_s"] for _ in range(REPEATS))
@@ -284,17 +296,20 @@ def bench_knee(report: dict[str, Any]) -> None:
 
 
 def bench_cli(report: dict[str, Any]) -> None:
+    """`limbsim run knee-pendulum --no-figures` as a user starts it: cold (an empty JIT cache,
+    best of two fresh caches) and then warm (best of three on the second cache)."""
     exe = [sys.executable, "-m", "limbsim", "run", "knee-pendulum", "--no-figures"]
     with tempfile.TemporaryDirectory() as tmp:
-        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "cache"))
-        t = time.perf_counter()
-        subprocess.run(exe + ["--out", str(Path(tmp) / "a")], env=env, check=True,
-                       capture_output=True)
-        cold = time.perf_counter() - t
+        cold = np.inf
+        for attempt in range(2):
+            env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / f"cache{attempt}"))
+            t = time.perf_counter()
+            subprocess.run(exe + ["--out", str(Path(tmp) / "a")], env=env, check=True,
+                           capture_output=True)
+            cold = min(cold, time.perf_counter() - t)
         warm = _best(lambda: subprocess.run(exe + ["--out", str(Path(tmp) / "b")], env=env,
                                             check=True, capture_output=True), repeats=3)
-    report["cli_knee_pendulum"] = {"cold_s": cold, "warm_s": warm, "target_warm_s": 1.0,
-                                   "target_cold_s": 6.0}
+    report["cli_knee_pendulum"] = {"cold_s": cold, "warm_s": warm}
 
 
 def bench_floor(report: dict[str, Any]) -> None:
@@ -349,12 +364,15 @@ def main() -> int:
         for key, value in values.items():
             shown = f"{value:12.4g}" if isinstance(value, float) else f"{value!s:>12}"
             print(f"{case:<22} {key:<44} {shown}")
-    for case, target in TARGETS_NS.items():
-        got = report.get(case, {}).get("limbsim_ns_per_step") or report.get(case, {}).get(
-            "limbsim_ns_per_sim_step")
-        if got:
-            verdict = "met" if got <= target else f"missed by {got / target:.1f}x"
-            print(f"target {case}: {got:.0f} ns vs {target:.0f} ns: {verdict}")
+    for case, measure, bound, kind in TARGETS:
+        got = report.get(case, {}).get(measure)
+        if got is None:
+            print(f"target {case} {measure}: not measured (a peer is not installed)")
+            continue
+        met = got <= bound if kind == "max" else got >= bound
+        short = got / bound if kind == "max" else bound / got
+        verdict = "met" if met else f"missed by {short:.2f}x"
+        print(f"target {case} {measure}: {got:.4g} vs {kind} {bound:.4g}: {verdict}")
     print(f"wrote {RESULTS}")
     return 0
 
