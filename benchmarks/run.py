@@ -297,12 +297,15 @@ def bench_knee(report: dict[str, Any]) -> None:
 
 def bench_cli(report: dict[str, Any]) -> None:
     """`limbsim run knee-pendulum --no-figures` as a user starts it: cold (an empty JIT cache,
-    best of two fresh caches) and then warm (best of three on the second cache)."""
+    best of two fresh caches) and then warm (best of three on the second cache), with Python's
+    default bytecode caching (some sandboxes turn it off with ``PYTHONDONTWRITEBYTECODE``; every
+    run then compiles limbsim's sources again, ~0.05 s)."""
     exe = [sys.executable, "-m", "limbsim", "run", "knee-pendulum", "--no-figures"]
+    base = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     with tempfile.TemporaryDirectory() as tmp:
         cold = np.inf
         for attempt in range(2):
-            env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / f"cache{attempt}"))
+            env = dict(base, NUMBA_CACHE_DIR=str(Path(tmp) / f"cache{attempt}"))
             t = time.perf_counter()
             subprocess.run(exe + ["--out", str(Path(tmp) / "a")], env=env, check=True,
                            capture_output=True)
