@@ -14,7 +14,8 @@ Cases (issues 3, 4 and 7):
 - arm-springs-pd: the arm-active-1 scenario (course springs with exponents per degree, PD
   tracking) against MuJoCo with the springs in a passive callback (PD as well);
 - batch: 10,000 variants x 1 s of the damped arm: limbsim's batch (both cores) against
-  ``mujoco.rollout`` with 2 threads;
+  ``mujoco.rollout`` with 2 threads; and the same batch of the springs + PD arm (limbsim only:
+  ``mujoco.rollout`` takes no Python callback);
 - knee-extension: 10 s at 1 ms with muscle, activation and passive moments;
 - knee-pendulum: limbsim against MuJoCo (passive moment in a callback);
 - cli: ``limbsim run knee-pendulum --no-figures`` wall time, cold (an empty JIT cache, best of
@@ -265,6 +266,11 @@ def bench_batch(report: dict[str, Any]) -> None:
     except ImportError:
         pass
     report["batch"] = case
+    # the springs + PD arm (arm-active-1) as a batch: its PD targets run in the lanes too
+    pd = Batch.from_scenario("arm-active-1")
+    pd.run(64, duration=1.0)
+    wall = _best(lambda: pd.run(n, duration=1.0, keep="final"), repeats=3)
+    report["batch-springs-pd"] = {"limbsim_ns_per_sim_step": wall / (n * steps) * 1e9}
 
 
 def bench_knee(report: dict[str, Any]) -> None:

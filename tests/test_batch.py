@@ -58,6 +58,24 @@ def test_lanes_that_stop_early_are_the_single_runs_exactly():
             single.x[-1], res.states[v, saved:].shape))
 
 
+def test_a_pd_target_beyond_the_bounded_sine_is_rerun_as_the_single_run():
+    """PD tracking runs in the vectorized lanes with the bounded sincos, which gives NaN beyond
+    its reduction limit; such a lane (here a phase of 2e5 rad) is rerun by the single-run
+    kernel (libm's sine there) and completes with exactly the single run's states."""
+    b = Batch.from_scenario("arm-active-1")
+    assert Structure.of(b.km).lanes and any(Structure.of(b.km).pd)
+    phase = np.full(64, b.D[0, 5])
+    phase[5] = 2.0e5
+    kw = {"duration": 0.5, "keep": "every", "save_every": 10}
+    res = b.run(64, active={("shoulder", "phase"): phase}, **kw)
+    assert set(res.status) == {"completed"}
+    alone = b.run(1, active={("shoulder", "phase"): 2.0e5}, **kw)  # fewer than 64: scalar
+    np.testing.assert_array_equal(res.states[5], alone.states[0])
+    base = b.run(1, **kw)
+    assert np.abs(res.states[0] - base.states[0]).max() <= 1e-13
+    assert np.abs(res.states[5] - base.states[0]).max() > 1e-3  # the phase did matter
+
+
 @pytest.mark.parametrize("kind, table", [("arm", "course"), ("leg", "winter"), ("knee", "winter"),
                                          ("knee", "de-leva-female")])
 def test_subject_scaling_law_matches_building_the_chain(kind, table):

@@ -7,7 +7,7 @@ muscle and the stimulation. Each variant is integrated by
 parallel over variants with ``numba.prange``, in chunks so that memory stays bounded whatever N.
 The kernels are compiled for the union of the variants' terms (:class:`limbsim.rhs.Structure`):
 a variant without a term the others have adds an exact zero. Where the structure allows
-(no muscle, no PD tracking: ``Structure.lanes``) and there are at least
+(no muscle: ``Structure.lanes``) and there are at least
 :data:`limbsim.rhs.LANES` variants, they run in blocks of
 :data:`limbsim.rhs.LANES` through a right-hand side vectorized across them (AVX-512 here, 5x
 the throughput of one variant at a time); they agree with single runs to a few ulp (LLVM fuses

@@ -73,10 +73,13 @@ def passive_damping(c, qd):  # type: ignore[no-untyped-def]
 
 
 @njit(inline="always")
-def pd_target(offset, amplitude, omega, phase, t):  # type: ignore[no-untyped-def]
-    """Target angle and velocity: q* = offset + A sin(omega t + phase), qd* = A omega cos(...)."""
+def pd_target(offset, amplitude, omega, phase, t, bounded=False):  # type: ignore[no-untyped-def]
+    """Target angle and velocity: q* = offset + A sin(omega t + phase), qd* = A omega cos(...).
+
+    ``bounded`` (the vectorized batch lanes) takes :func:`limbsim.elementary.sincos_bounded`,
+    NaN where |omega t + phase| exceeds its reduction limit (the lane is then rerun)."""
     arg = omega * t + phase
-    s, c = elementary.sincos(arg)
+    s, c = elementary.sincos_bounded(arg) if bounded else elementary.sincos(arg)
     return offset + amplitude * s, amplitude * omega * c
 
 
@@ -88,11 +91,9 @@ def pd_torque(kp, kd, limit, target, target_vel, q, qd):  # type: ignore[no-unty
     Returns (tau, saturated). The course clamped this at +-50 N m silently; limbsim reports
     whether the limit was hit (``limit`` = inf means no limit)."""
     tau = kp * (target - q) + kd * (target_vel - qd)
-    if tau > limit:
-        return limit, True
-    if tau < -limit:
-        return -limit, True
-    return tau, False
+    # selects, not returns, so that a loop over batch lanes stays vectorizable; NaN stays NaN
+    limited = limit if tau > limit else (-limit if tau < -limit else tau)
+    return limited, (tau > limit) | (tau < -limit)
 
 
 @njit(inline="always")

@@ -18,7 +18,7 @@ from limbsim import dynamics, elementary, forces, muscle  # noqa: F401 (used by 
 from limbsim import rhs as rhs_mod
 from limbsim._jit import kernel, njit
 from limbsim.rhs import ENERGY_GROWTH, LANES, NONFINITE, OK, SETTLED, SINGULAR, WS_QD
-from limbsim.solvers import ENERGY_CHECK_EVERY, RK4_A, RK4_B, RK4_C
+from limbsim.solvers import ENERGY_CHECK_EVERY, RK4_A, RK4_B
 
 
 @kernel()
@@ -235,11 +235,12 @@ def torques_chunk(km, fa, fg, P, D, t, states, out):  # type: ignore[no-untyped-
 
 
 @kernel()
-def step_rk4_lanes(t, X, dt, lk, K, XT, XN, pivots):  # type: ignore[no-untyped-def]
+def step_rk4_lanes(t, t_next, X, dt, lk, K, XT, XN, pivots):  # type: ignore[no-untyped-def]
     """:func:`step_rk4` for :data:`limbsim.rhs.LANES` lanes at once, the same operations in the
-    same order per lane (flat lane arrays, see :func:`limbsim.rhs.rhs_source`); ``pivots``
-    (4 LANES) receives each stage's pivot test."""
+    same order per lane (flat lane arrays, see :func:`limbsim.rhs.rhs_source`), at the same
+    stage times; ``pivots`` (4 LANES) receives each stage's pivot test."""
     nxw = X.shape[0]
+    half = t + 0.5 * dt
     for stage in range(4):
         a = RK4_A[stage] * dt
         if stage == 0:
@@ -248,7 +249,8 @@ def step_rk4_lanes(t, X, dt, lk, K, XT, XN, pivots):  # type: ignore[no-untyped-
         else:
             for r in range(nxw):
                 XT[r] = X[r] + a * K[(stage - 1) * nxw + r]
-        rhs_lanes(t + RK4_C[stage] * dt, XT, lk, K[stage * nxw:(stage + 1) * nxw],  # type: ignore[name-defined]  # noqa: F821
+        ts = t if stage == 0 else (half if stage < 3 else t_next)
+        rhs_lanes(ts, XT, lk, K[stage * nxw:(stage + 1) * nxw],  # type: ignore[name-defined]  # noqa: F821
                   pivots[stage * LANES:(stage + 1) * LANES])
     for r in range(nxw):
         acc = 0.0
@@ -258,9 +260,9 @@ def step_rk4_lanes(t, X, dt, lk, K, XT, XN, pivots):  # type: ignore[no-untyped-
 
 
 @kernel()
-def step_semi_implicit_euler_lanes(t, X, dt, lk, K, XT, XN, pivots):  # type: ignore[no-untyped-def]
-    """:func:`step_semi_implicit_euler` for :data:`limbsim.rhs.LANES` lanes at once (``XT`` is
-    unused: the signature is :func:`step_rk4_lanes`'s)."""
+def step_semi_implicit_euler_lanes(t, t_next, X, dt, lk, K, XT, XN, pivots):  # type: ignore[no-untyped-def]
+    """:func:`step_semi_implicit_euler` for :data:`limbsim.rhs.LANES` lanes at once (``t_next``
+    and ``XT`` are unused: the signature is :func:`step_rk4_lanes`'s)."""
     nxw = X.shape[0]
     n = lk[4].shape[0]
     rhs_lanes(t, X, lk, K[:nxw], pivots[:LANES])  # type: ignore[name-defined]  # noqa: F821
@@ -336,7 +338,7 @@ def run_chunk_lanes(km, scale_m, scale_h, X0, P, D, MU, ST, t0, dt, nsteps, save
         k = 0
         while k < nsteps:
             t = t0 + k * dt
-            step_lanes(t, X, dt, lk, K, XT, XN, pivots)  # type: ignore[name-defined]  # noqa: F821
+            step_lanes(t, t0 + (k + 1) * dt, X, dt, lk, K, XT, XN, pivots)  # type: ignore[name-defined]  # noqa: F821
             for l in range(W):
                 good = pivots[l] & pivots[W + l] & pivots[2 * W + l] & pivots[3 * W + l]
                 for i in range(nx):

@@ -133,9 +133,8 @@ class Structure:
     @property
     def lanes(self) -> bool:
         """True if the right-hand side has a form vectorized across batch lanes: every term but
-        the muscle (its stimulus profiles branch) and PD tracking (its target's sine would need
-        libm's large-argument path)."""
-        return self.muscle_joint < 0 and not any(self.pd)
+        the muscle (its stimulus profiles branch)."""
+        return self.muscle_joint < 0
 
     def key(self) -> str:
         """A short name for file names, e.g. ``n3-e000-c111-p000-m0-rx``: n segments, then per
@@ -179,13 +178,14 @@ def rhs_source(st: Structure, name: str, signals: bool = False, lanes: bool = Fa
     D, coupled_fixed_deg) likewise (entry e of A, B, Gs, Gk, P, D in C order at ``e * LANES +
     l``; sigma, base and the fixed angles shared), and ``OK[l]`` receives M's pivot test: a
     branch-free loop that LLVM vectorizes across lanes (:func:`limbsim.kernels.run_chunk_lanes`).
+    Each lane evaluates its own PD targets there, with the bounded sincos.
 
     Every formula is a call of the scalar helpers of :mod:`limbsim.dynamics`,
     :mod:`limbsim.forces` and :mod:`limbsim.muscle`, which numba inlines; what is written out
     here is only the sum over segments and joints, unrolled for ``st.n``, and the L D L^T solve
     of :func:`limbsim.dynamics.solve_spd` unrolled likewise."""
     if lanes and not st.lanes:
-        raise ValueError(f"{st} has no lanes form (a muscle or PD tracking)")
+        raise ValueError(f"{st} has no lanes form (a muscle)")
     n = st.n
     body: list[str] = []
     b = body.append
@@ -248,8 +248,12 @@ def rhs_source(st: Structure, name: str, signals: bool = False, lanes: bool = Fa
         store(WS_DAMPING, j, f"td{j}" if st.damping[j] else "0.0")
         if st.pd[j]:
             gains = ", ".join(par("D", j, k) for k in (0, 1, 6))
-            b(f"ta{j}, sat{j} = forces.pd_torque({gains}, tg[{2 * j}], tg[{2 * j + 1}], q{j}, "
-              f"qd{j})")
+            target = f"tg[{2 * j}], tg[{2 * j + 1}]"
+            if lanes:  # each lane's own target, with the bounded sincos
+                wave = ", ".join(par("D", j, k) for k in range(2, 6))
+                b(f"tq{j}, tqd{j} = forces.pd_target({wave}, t, True)")
+                target = f"tq{j}, tqd{j}"
+            b(f"ta{j}, sat{j} = forces.pd_torque({gains}, {target}, q{j}, qd{j})")
             terms[j].append(f"ta{j}")
             p_active.append(f"ta{j} * qd{j}")
         store(WS_ACTIVE, j, f"ta{j}" if st.pd[j] else "0.0")

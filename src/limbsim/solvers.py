@@ -58,9 +58,9 @@ class Integration:
     wall_time_s: float
 
 
-#: The classical Runge-Kutta method as data: stage times c, stage weights a (each stage uses the
-#: previous stage's slope only, so its Butcher matrix is the diagonal below it) and weights b.
-RK4_C = np.array([0.0, 0.5, 0.5, 1.0])
+#: The classical Runge-Kutta method as data: stage weights a (each stage uses the previous
+#: stage's slope only, so its Butcher matrix is the diagonal below it) and weights b. The stage
+#: times are t, t + dt/2, t + dt/2 and t_{k+1} (see limbsim.kernels.step_rk4).
 RK4_A = np.array([0.0, 0.5, 0.5, 1.0])
 RK4_B = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
 
