@@ -73,14 +73,22 @@ def passive_damping(c, qd):  # type: ignore[no-untyped-def]
 
 
 @njit(inline="always")
-def pd_target(offset, amplitude, omega, phase, t, bounded=False):  # type: ignore[no-untyped-def]
-    """Target angle and velocity: q* = offset + A sin(omega t + phase), qd* = A omega cos(...).
+def pd_target(offset, amplitude, omega, phase, t):  # type: ignore[no-untyped-def]
+    """Target angle and velocity: q* = offset + A sin(omega t + phase), qd* = A omega cos(...)."""
+    return _sinusoid(offset, amplitude, omega, elementary.sincos(omega * t + phase))
 
-    ``bounded`` (the vectorized batch lanes) takes :func:`limbsim.elementary.sincos_bounded`,
-    NaN where |omega t + phase| exceeds its reduction limit (the lane is then rerun)."""
-    arg = omega * t + phase
-    s, c = elementary.sincos_bounded(arg) if bounded else elementary.sincos(arg)
-    return offset + amplitude * s, amplitude * omega * c
+
+@njit(inline="always")
+def pd_target_bounded(offset, amplitude, omega, phase, t):  # type: ignore[no-untyped-def]
+    """:func:`pd_target` by :func:`limbsim.elementary.sincos_bounded`, for the vectorized batch
+    lanes: NaN where |omega t + phase| exceeds its reduction limit (the lane is then rerun).
+    (A flag choosing the sincos costs single runs 7%: LLVM keeps both.)"""
+    return _sinusoid(offset, amplitude, omega, elementary.sincos_bounded(omega * t + phase))
+
+
+@njit(inline="always")
+def _sinusoid(offset, amplitude, omega, sin_cos):  # type: ignore[no-untyped-def]
+    return offset + amplitude * sin_cos[0], amplitude * omega * sin_cos[1]
 
 
 @njit(inline="always")

@@ -251,7 +251,7 @@ def rhs_source(st: Structure, name: str, signals: bool = False, lanes: bool = Fa
             target = f"tg[{2 * j}], tg[{2 * j + 1}]"
             if lanes:  # each lane's own target, with the bounded sincos
                 wave = ", ".join(par("D", j, k) for k in range(2, 6))
-                b(f"tq{j}, tqd{j} = forces.pd_target({wave}, t, True)")
+                b(f"tq{j}, tqd{j} = forces.pd_target_bounded({wave}, t)")
                 target = f"tq{j}, tqd{j}"
             b(f"ta{j}, sat{j} = forces.pd_torque({gains}, {target}, q{j}, qd{j})")
             terms[j].append(f"ta{j}")
