@@ -102,12 +102,15 @@ def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, dura
     tol = rhs_mod.energy_tolerance(km, np.ascontiguousarray(x0, float), ws,
                                    ENERGY_GROWTH_TOL if energy_check else 0.0)
     if solver in FIXED_STEP:
-        compiled = codegen.kernels_for(km, solver)
-        start = time.perf_counter()
+        kernel = codegen.kernels_for(km, solver).integrate_fixed
         out = np.empty((nsteps // save_every + 2, x0.shape[0]))
         settle_steps = int(round(settle_time / dt)) if settle_velocity is not None else 0
         stages = np.empty((6, x0.shape[0]))
-        status, nsaved, k, settle_start = compiled.integrate_fixed(
+        if not kernel.signatures:  # compile it, or load it from the cache, outside the timing
+            kernel(km, np.array(x0, dtype=float), t0, dt, 0, save_every, 0.0, 0, tol, out, ws,
+                   stages)
+        start = time.perf_counter()
+        status, nsaved, k, settle_start = kernel(
             km, np.array(x0, dtype=float), t0, dt, nsteps, save_every, settle_velocity or 0.0,
             settle_steps, tol, out, ws, stages)
         steps = np.arange(nsaved) * save_every
