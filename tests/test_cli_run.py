@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
+import sys
 
 from limbsim.cli import main
 
@@ -31,6 +33,20 @@ def test_diverged_run_is_written_and_exits_1(tmp_path, capsys):
     assert len(err) == 1 and "diverged" in err[0] and "after t =" in err[0]
     assert json.loads((out / "summary.json").read_text())["status"] == "diverged"
     assert (out / "trajectory.csv").stat().st_size > 0
+
+
+def test_a_reader_that_leaves_early_loses_nothing_and_gets_no_error(tmp_path):
+    """`limbsim run ... | head`: the outputs are written, and a closed stdout is no
+    'Broken pipe' error (here the reader leaves before the first line: deterministic)."""
+    out = tmp_path / "piped"
+    run = subprocess.Popen([sys.executable, "-m", "limbsim", "run", "knee-pendulum",
+                            "--no-figures", "--out", str(out)], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE)
+    assert run.stdout is not None and run.stderr is not None
+    run.stdout.close()
+    err = run.stderr.read().decode()
+    assert run.wait(timeout=120) == 1 and err == ""
+    assert json.loads((out / "summary.json").read_text())["status"] == "completed"
 
 
 def test_scenario_key_errors_name_the_key_not_an_option(tmp_path, capsys):

@@ -19,6 +19,7 @@ errors (:class:`~limbsim.errors.LimbsimError`) exit with 1, also in one line.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -573,11 +574,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0
     try:
         code: int = args._run(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
     except InputError as exc:
         print(f"{PROG}: error: {_message(exc, getattr(args, 'command', None))}", file=sys.stderr)
         return 2
     except LimbsimError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:  # the reader of stdout left early (limbsim run ... | head)
+        # the outputs are written before anything is printed; only the rest of the report
+        # goes, to /dev/null so that the interpreter's last flush does not fail again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except OSError as exc:  # an output or input path the user gave cannot be used
         where = f" {exc.filename}" if exc.filename else ""
