@@ -49,6 +49,23 @@ def test_a_reader_that_leaves_early_loses_nothing_and_gets_no_error(tmp_path):
     assert json.loads((out / "summary.json").read_text())["status"] == "completed"
 
 
+def test_a_rerun_into_the_same_directory_leaves_only_its_own_outputs(tmp_path):
+    """Figures of an earlier run do not stay beside a run without figures (they would be taken
+    for its own); a file limbsim did not write is kept."""
+    out = tmp_path / "again"
+    assert main(["run", "knee-pendulum", "--out", str(out), "--set",
+                 "simulation.duration_s=2"]) == 0
+    first = json.loads((out / "summary.json").read_text())["files"]
+    assert "pendulum.png" in first and all((out / f).is_file() for f in first)
+    (out / "notes.txt").write_text("mine")
+    assert main(["run", "knee-pendulum", "--out", str(out), "--no-figures", "--set",
+                 "simulation.duration_s=2"]) == 0
+    second = json.loads((out / "summary.json").read_text())["files"]
+    assert second == ["trajectory.csv", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "summary.json",
+                                                      "trajectory.csv"]
+
+
 def test_scenario_key_errors_name_the_key_not_an_option(tmp_path, capsys):
     code = main(["run", "knee-pendulum", "--out", str(tmp_path), "--set", "subject.height_m=172"])
     err = capsys.readouterr().err

@@ -8,10 +8,16 @@
 
 The CLI, the demo, the GUI and sweeps all write through :func:`write_run`, so a diverged run is
 written exactly like a finished one (its summary says where it stopped).
+
+``summary.json`` lists the run's files (``files``). A run into a directory that holds an earlier
+run removes the files that run listed and this one does not write (its figures, when this run
+has ``--no-figures``; a pendulum figure, when this run is no pendulum test), so that a directory
+never shows two runs' outputs mixed. No other file is touched.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -46,8 +52,9 @@ def write_run(result: Result, out_dir: str | Path, *, figures: bool = True,
               ) -> list[Path]:
     """Write ``result`` into ``out_dir`` (created); returns the files written."""
     out_dir = Path(out_dir)
+    earlier = _listed_files(out_dir)
     metrics = analyse(result)
-    result.write(out_dir)
+    result.write(out_dir)  # the data first: a failing figure loses nothing
     written = [out_dir / "trajectory.csv", out_dir / "summary.json"]
     if "sto" in formats:
         from limbsim.export.storage import write_sto
@@ -65,4 +72,18 @@ def write_run(result: Result, out_dir: str | Path, *, figures: bool = True,
 
         written.append(make_animation(result.columns, model, out_dir / f"animation.{animate}",
                                       fmt=animate, fps=fps))
+    result.extra["files"] = [p.name for p in written]
+    result.write_summary(out_dir)
+    for name in earlier - set(result.extra["files"]):
+        (out_dir / name).unlink(missing_ok=True)
     return written
+
+
+def _listed_files(out_dir: Path) -> set[str]:
+    """The files an earlier run listed in ``out_dir/summary.json`` (plain names inside
+    ``out_dir`` only; none if there is no readable summary)."""
+    try:
+        files = json.loads((out_dir / "summary.json").read_text()).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        return set()
+    return {f for f in files if isinstance(f, str) and f == Path(f).name and f not in ("", ".", "..")}

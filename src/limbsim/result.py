@@ -138,8 +138,14 @@ class Result:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
         self.write_csv(out_dir / "trajectory.csv")
-        (out_dir / "summary.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
+        self.write_summary(out_dir)
         return out_dir
+
+    def write_summary(self, out_dir: str | Path) -> Path:
+        """Write ``summary.json`` into ``out_dir``."""
+        path = Path(out_dir) / "summary.json"
+        path.write_text(json.dumps(self.summary(), indent=2) + "\n")
+        return path
 
 
 def _json_safe(obj: Any) -> Any:
