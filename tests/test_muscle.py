@@ -131,9 +131,13 @@ def test_fatigue_lowers_a_long_tetanus_and_recovers(knee):
 
 
 def test_closed_loop_holds_target_and_records_saturation():
+    """The PID raises the shank from hanging to 30 deg without overshooting towards full
+    extension, and holds it; its saturation is recorded."""
     res = limbsim.run("knee-hold")
-    late = res.t > 3.0
-    assert np.abs(res["knee_deg"][late] - 30.0).max() < 0.5
+    q = res["knee_deg"]
+    assert 30.0 - q.min() < 2.0  # overshoot past the target, deg
+    assert np.abs(q[res.t > 1.0] - 30.0).max() < 1.0
+    assert np.abs(q[res.t > 3.0] - 30.0).max() < 0.05
     assert res["stimulus_saturated"].any()
     assert np.all((res["stimulus"] >= 0) & (res["stimulus"] <= 1))
     sat = res["stimulus_saturated"] > 0
