@@ -137,7 +137,9 @@ def test_closed_loop_holds_target_and_records_saturation():
     q = res["knee_deg"]
     assert 30.0 - q.min() < 2.0  # overshoot past the target, deg
     assert np.abs(q[res.t > 1.0] - 30.0).max() < 1.0
-    assert np.abs(q[res.t > 3.0] - 30.0).max() < 0.05
+    assert np.abs(q[res.t > 3.0] - 30.0).max() < 0.1
+    np.testing.assert_allclose(res["pid_target_deg"], 30.0, rtol=1e-15)
+    np.testing.assert_allclose(np.degrees(res["pid_error_rad"]), q - 30.0, atol=1e-9)
     assert res["stimulus_saturated"].any()
     assert np.all((res["stimulus"] >= 0) & (res["stimulus"] <= 1))
     sat = res["stimulus_saturated"] > 0

@@ -292,13 +292,16 @@ def knee_figure(cols: Mapping[str, np.ndarray], *, muscle: Any = None,
         if time_axis:
             ax.set_xlabel(_TIME_LABEL)
         axes[key] = ax
-    kind = "active (FES) knee extension" if has_muscle else "passive test, no muscle"
+    # what the run is (extension, closed-loop hold, ...) is the scenario's description, below
+    kind = "stimulated quadriceps (FES)" if has_muscle else "passive test, no muscle"
     fig.suptitle(_heading(f"Seated knee: {kind}", title), fontsize=13)
 
     ax = axes["knee_angle"]
     _line(ax, t, cols, "knee_deg", "knee flexion", COLOURS["angle"], 1.8)
     if "knee_active_target_deg" in cols:
         _line(ax, t, cols, "knee_active_target_deg", "PD target", "black", 1.0, style="--")
+    if "pid_target_deg" in cols:
+        _line(ax, t, cols, "pid_target_deg", "PID target (stimulus)", "black", 1.0, style="--")
     _setup(ax, "Knee angle", "Knee flexion (deg)")
     ax.text(0.99, 0.03, "0 = shank horizontal, 90 = hanging", transform=ax.transAxes,
             ha="right", va="bottom", fontsize=8, color="0.35")

@@ -63,10 +63,11 @@ def write_run(result: Result, out_dir: str | Path, *, figures: bool = True,
     image_formats = [f for f in formats if f not in ("csv", "sto")]
     model: dict[str, Any] = result.extra["model"]
     if figures and image_formats:
-        from limbsim.figures import write_figures
+        from limbsim.figures import write_result_figures
 
-        written += write_figures(result.columns, out_dir, kind=model["kind"],
-                                 formats=tuple(image_formats), pendulum=metrics)
+        # titled with the scenario and subject, the muscle's own curves: as `limbsim plot` draws
+        written += write_result_figures(result, out_dir, formats=tuple(image_formats),
+                                        pendulum=metrics)
     if animate:
         from limbsim.animation import animate as make_animation
 

@@ -19,6 +19,7 @@ import numpy as np
 from limbsim import codegen
 from limbsim import rhs as rhs_mod
 from limbsim._jit import njit
+from limbsim.muscle import S_KIND, S_TARGET, STIM_PID
 from limbsim.rhs import JOINT_SIGNALS
 
 #: Energy columns computed by :func:`energy_signals`.
@@ -166,7 +167,8 @@ def build_columns(km: tuple, joints: tuple[str, ...], t: np.ndarray, X: np.ndarr
                   muscle_joint: int | None = None) -> dict[str, np.ndarray]:
     """Named columns of a run from its saved states (signals that are always zero are left out:
     active torque where a joint has no controller, coupled moments when the model is off,
-    muscle signals without a muscle)."""
+    muscle signals without a muscle, the PID's error without a closed loop). A closed loop adds
+    its target angle, ``pid_target_deg``."""
     n = len(joints)
     js = np.empty((X.shape[0], n, len(JOINT_SIGNALS)))
     mus = np.empty((X.shape[0], len(rhs_mod.MUSCLE_SIGNALS)))
@@ -189,8 +191,12 @@ def build_columns(km: tuple, joints: tuple[str, ...], t: np.ndarray, X: np.ndarr
                 continue
             cols[f"{name}_{sig}"] = js[:, j, s]
     if muscle_joint is not None:
+        pid = km[11][S_KIND] == STIM_PID
         for i, sig in enumerate(rhs_mod.MUSCLE_SIGNALS):
-            cols[sig] = mus[:, i]
+            if sig != "pid_error_rad" or pid:
+                cols[sig] = mus[:, i]
+        if pid:  # the closed loop's target angle, as the joint angle is given
+            cols["pid_target_deg"] = np.full(t.shape[0], math.degrees(km[11][S_TARGET]))
     for e, sig in enumerate(ENERGY_SIGNALS):
         if (sig == "coupled_work_j" and not coupled) or (sig == "muscle_work_j"
                                                         and muscle_joint is None):
