@@ -1,13 +1,20 @@
 """Compiled kernels per model structure: :mod:`limbsim.kernels` with a generated right-hand side.
 
 :func:`kernels` returns the module of kernels (``integrate_fixed``, ``joint_signals``,
-``run_chunk``, ``torques_chunk``, ``rhs``, ``rhs_signals``) for a :class:`limbsim.rhs.Structure`.
-Its source is the template :mod:`limbsim.kernels` with that structure's right-hand sides
-(:func:`limbsim.rhs.rhs_source`) written in place of its marked block. The source is written once into
-the JIT cache directory (``<cache>/compiled/``, named after the structure and method), so numba's on-disk
-cache keeps its compiled code across processes like that of any other module: only a
-machine's first run of a structure compiles. The directory is per digest of the kernel sources
-(:mod:`limbsim._jit`), so editing the generator or the template starts afresh.
+``run_chunk``, ``torques_chunk``, ``rhs``, ``rhs_signals``) for a :class:`limbsim.rhs.Structure`
+and a fixed-step method. Its source is the template :mod:`limbsim.kernels` with that structure's
+right-hand sides (:func:`limbsim.rhs.rhs_source`) and the method's step written in place of its
+marked block. numba compiles a function on its first call together with everything it calls, so
+one copy per method keeps a run from compiling the method it does not use (~1.2 s of a cold
+start); the functions that do not depend on the method are taken from the ``rk4`` copy
+(:data:`DEFAULT_METHOD`), so they compile once.
+
+The source is written once into the JIT cache directory (``<cache>/compiled/``, named after the
+structure and method), so numba's on-disk cache keeps its compiled code across processes like
+that of any other module: only a machine's first run of a structure compiles, and
+:func:`compiling_alongside` lets that run compile on two cores. The directory is per digest of
+the kernel sources (:mod:`limbsim._jit`), so editing the generator or the template starts
+afresh.
 """
 
 from __future__ import annotations
