@@ -40,7 +40,7 @@ import numpy as np
 from limbsim import codegen, solvers
 from limbsim import rhs as rhs_mod
 from limbsim.model import Chain
-from limbsim.muscle import M_ON, MUSCLE_ROW, STIM_ROW
+from limbsim.muscle import MUSCLE_ROW, STIM_ROW
 from limbsim.rhs import Structure
 from limbsim.simulation import (
     _STATUS,
@@ -73,12 +73,12 @@ def batch_torques(km: tuple, t: np.ndarray, states: np.ndarray, fa: np.ndarray,
     (G, S, n)."""
     P, D = np.ascontiguousarray(P), np.ascontiguousarray(D)
     out = np.empty((len(TORQUE_TERMS), states.shape[0], states.shape[1], km[2].shape[0]))
-    codegen.kernels(Structure.of(km, P, D)).torques_chunk(
+    structure = Structure.of(km, P, D)
+    codegen.kernels(structure).torques_chunk(
         km, np.ascontiguousarray(fa, dtype=float), np.ascontiguousarray(fg, dtype=float), P, D,
         np.ascontiguousarray(t), np.ascontiguousarray(states), out)
-    present = {"passive": True, "gravity": True,
-               "active": bool(np.any(D[:, :, 0] != 0.0) or np.any(D[:, :, 1] != 0.0)),
-               "coupled": bool(np.any(km[8] >= 0)), "muscle": bool(km[10][M_ON] != 0.0)}
+    present = {"passive": True, "gravity": True, "active": any(structure.pd),
+               "coupled": structure.coupled is not None, "muscle": structure.muscle_joint >= 0}
     return {name: out[i] for i, name in enumerate(TORQUE_TERMS) if present[name]}
 
 

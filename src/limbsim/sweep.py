@@ -90,11 +90,11 @@ path each key takes.
 
 Metrics
 -------
-Computed with numpy across the whole batch from the saved (decimated) trajectories, never with
-a per-run scipy call (see :func:`pendulum_metrics_batch`, :func:`settle_times`,
-:func:`joint_torques`). Columns of the Parquet files, in order: ``run`` (0 .. N-1), one column
-per swept key (named by the dotted key), ``status`` (``completed``, ``diverged``, ``singular``,
-``invalid``), then
+Computed across the whole batch from the saved (decimated) trajectories, never with a per-run
+scipy call (see :func:`pendulum_metrics_batch` and :func:`settle_times` with numpy, and
+:func:`limbsim.batch.batch_torques` compiled). Columns of the Parquet files, in order: ``run``
+(0 .. N-1), one column per swept key (named by the dotted key), ``status`` (``completed``,
+``diverged``, ``singular``, ``invalid``), then
 
 - ``final_state``: ``final_<joint>_deg``, ``final_<joint>_vel_deg_s`` (for a run that stopped
   early: the last good state);
@@ -892,7 +892,7 @@ class Trajectories:
 def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndarray,
                         threads: int | None) -> Iterator[tuple[np.ndarray, Trajectories]]:
     """Run the rows of one model through :class:`Batch`, in memory-bounded sub-batches."""
-    from limbsim.batch import Batch
+    from limbsim.batch import Batch, batch_torques
     from limbsim.forces import RAD2DEG
     from limbsim.scenario import resolved_passive
 
@@ -956,7 +956,7 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
         fa = (mass / chain.subject.mass_kg) * (height / chain.subject.height_m) ** 2
         fg = (mass / chain.subject.mass_kg) * (height / chain.subject.height_m)
         q, qd = joint_state(b.km, res.states)
-        torques = joint_torques(b.km, res.t, res.states, fa, fg, P, D)
+        torques = batch_torques(b.km, res.t, res.states, fa, fg, P, D)
         np.degrees(q, out=q)
         np.degrees(qd, out=qd)
         del res
@@ -1038,26 +1038,6 @@ def joint_state(km: tuple, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q *= sigma
         qd *= sigma
     return q, qd
-
-
-def joint_torques(km: tuple, t: np.ndarray, states: np.ndarray, fa: np.ndarray, fg: np.ndarray,
-                  P: np.ndarray, D: np.ndarray) -> dict[str, np.ndarray]:
-    """Joint torques of batch states by term: :func:`limbsim.batch.batch_torques`, the kernel's
-    own force terms run again over the saved samples (compiled, in parallel over variants).
-
-    For G variants of one chain (kernel model ``km``, subject factors ``fa`` = m h^2 and
-    ``fg`` = m h relative to the chain's subject, passive rows ``P`` and PD rows ``D`` of shape
-    (G, n, 7)).
-
-    Returns
-    -------
-    dict
-        passive, gravity (always), active, coupled, muscle (only when the model has them) ->
-        (G, S, n) arrays, N m.
-    """
-    from limbsim.batch import batch_torques
-
-    return batch_torques(km, t, states, fa, fg, P, D)
 
 
 def settle_times(t: np.ndarray, qd_deg_s: np.ndarray, threshold_deg_s: float,
@@ -1578,5 +1558,5 @@ def cli_run(args: Any) -> int:
 
 
 __all__ = ["Distribution", "METRICS", "PENDULUM_COLUMNS", "Progress", "SweepPlan", "SweepReport",
-           "Trajectories", "compute_chunk", "joint_state", "joint_torques", "load_spec", "part_path",
+           "Trajectories", "compute_chunk", "joint_state", "load_spec", "part_path",
            "pendulum_metrics_batch", "read_sweep", "run_sweep", "settle_times"]
