@@ -141,12 +141,14 @@ def joint_signals(km, t, X, out, mus):  # type: ignore[no-untyped-def]
     (samples, len(MUSCLE_SIGNALS)) from saved states ``X``.
 
     Each sample re-evaluates the right-hand side with signals, whose workspace then holds every
-    term; the gravity moment about joint j is -dV/dq_j = -sigma_j sum_{i >= j} G_i."""
-    Gs, Gk, sigma, D = km[2], km[3], km[4], km[7]
+    term, at that sample's PD targets; the gravity moment about joint j is
+    -dV/dq_j = -sigma_j sum_{i >= j} G_i."""
+    Gs, Gk, sigma = km[2], km[3], km[4]
     n = Gs.shape[0]
     ws, dx = np.zeros((rhs_mod.WS_ROWS, n)), np.empty(X.shape[1])
     for k in range(X.shape[0]):
-        rhs_signals(t[k], X[k], km, ws, dx)  # type: ignore[name-defined]  # noqa: F821
+        targets = pd_targets(t[k], km)  # type: ignore[name-defined]  # noqa: F821
+        rhs_signals_at(t[k], X[k], km, ws, dx, targets)  # type: ignore[name-defined]  # noqa: F821
         tail = 0.0
         for j in range(n - 1, -1, -1):
             tail += dynamics.gravity_entry(Gs[j], Gk[j], ws[rhs_mod.WS_SIN, j],
@@ -159,7 +161,7 @@ def joint_signals(km, t, X, out, mus):  # type: ignore[no-untyped-def]
             o[4] = ws[rhs_mod.WS_DAMPING, j]
             o[5] = ws[rhs_mod.WS_COUPLED, j]
             o[6] = ws[rhs_mod.WS_ACTIVE, j]
-            o[7] = forces.pd_target(D[j, 2], D[j, 3], D[j, 4], D[j, 5], t[k])[0] * forces.RAD2DEG
+            o[7] = targets[2 * j] * forces.RAD2DEG
             o[8] = ws[rhs_mod.WS_SATURATED, j]
             o[9] = ws[rhs_mod.WS_MUSCLE, j]
             o[10] = -sigma[j] * tail
