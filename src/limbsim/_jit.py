@@ -51,7 +51,6 @@ for _option in LLVM_OPTIONS:
     llvm.set_option("", _option)
 
 
-
 def _import_arraymath_without_blas_probe() -> None:
     """Import numba's array-math registry without its BLAS probe.
 

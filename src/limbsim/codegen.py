@@ -24,6 +24,7 @@ import os
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -150,8 +151,6 @@ def compiling_alongside(structure: Structure, warm: Callable[[], object]) -> Ite
 
 def _wait(pid: int, timeout: float) -> None:
     """Reap child ``pid``, killing it if it has not ended within ``timeout`` s."""
-    import time
-
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         done, _ = os.waitpid(pid, os.WNOHANG)
