@@ -71,15 +71,15 @@ def _damping() -> dict[str, SimpleNamespace]:
 
 
 def _arm() -> Any:
-    from limbsim.model import build_chain
-    from limbsim.subject import Subject
+    from limbsim.model.chain import build_chain
+    from limbsim.model.subject import Subject
 
     return build_chain("arm", Subject(70.0, 1.72), "course", 9.81)
 
 
 def _kernel(chain: Any, passive: Any, active: Any = None, muscle: Any = None,
             stimulation: Any = None) -> tuple:
-    from limbsim.simulation import active_rows, coupled_rows, kernel_model, passive_rows
+    from limbsim.sim.simulation import active_rows, coupled_rows, kernel_model, passive_rows
 
     return kernel_model(chain, passive_rows(chain, passive), active_rows(chain, active),
                         coupled_rows(chain), muscle, stimulation)
@@ -87,7 +87,7 @@ def _kernel(chain: Any, passive: Any, active: Any = None, muscle: Any = None,
 
 def limbsim_run(km: tuple, x0: np.ndarray, duration: float, final_only: bool = False) -> float:
     """Best wall time of the compiled integrator alone, s."""
-    from limbsim import solvers
+    from limbsim.sim import solvers
 
     steps = int(round(duration / DT_S))
     solvers.integrate(km, x0, dt=DT_S, duration=duration)  # compile or load from cache
@@ -99,7 +99,7 @@ def limbsim_run(km: tuple, x0: np.ndarray, duration: float, final_only: bool = F
 def mujoco_model(chain: Any, passive: Any) -> Any:
     import mujoco
 
-    from limbsim.export.mjcf import chain_to_mjcf
+    from limbsim.io.export.mjcf import chain_to_mjcf
 
     return mujoco.MjModel.from_xml_string(chain_to_mjcf(chain, passive=passive, timestep=DT_S))
 
@@ -135,7 +135,7 @@ def mujoco_rollout(model: Any, q0: np.ndarray, steps: int, nbatch: int, nthread:
 
 
 def bench_arm(report: dict[str, Any]) -> None:
-    from limbsim.simulation import initial_state
+    from limbsim.sim.simulation import initial_state
 
     chain = _arm()
     km = _kernel(chain, _damping())
@@ -154,7 +154,7 @@ def bench_arm(report: dict[str, Any]) -> None:
     wall, q_mj = mujoco_loop(model, q0, steps)
     case["mujoco_mj_step_ns_per_step"] = wall / steps * 1e9
     case["mujoco_rollout_ns_per_step"] = mujoco_rollout(model, q0, steps, 1, 1) / steps * 1e9
-    from limbsim import solvers
+    from limbsim.sim import solvers
 
     res = solvers.integrate(km, x0, dt=DT_S, duration=10.0, save_every=steps)
     q_ls = chain.joint_angles(res.x[-1, :3])
@@ -202,7 +202,7 @@ def bench_opensim(chain: Any, q0: np.ndarray, q_limbsim: np.ndarray, steps: int
 
 class _SpringsAndPD:
     """MuJoCo passive callback for arm-active-1: limbsim's elastic moments (the export's own
-    callback) plus the PD tracking torque of :func:`limbsim.forces.pd_torque` at
+    callback) plus the PD tracking torque of :func:`limbsim.physics.forces.pd_torque` at
     ``data.time`` (MuJoCo's RK4 sets it to each stage's time)."""
 
     def __init__(self, elastic: Any, D: np.ndarray) -> None:
@@ -220,7 +220,7 @@ class _SpringsAndPD:
 
 def bench_arm_springs_pd(report: dict[str, Any]) -> None:
     import limbsim
-    from limbsim.batch import Batch
+    from limbsim.sim.batch import Batch
 
     sc = limbsim.load_scenario("arm-active-1", ["simulation.duration_s=10",
                                                 f"simulation.dt_s={DT_S}"])
@@ -229,7 +229,7 @@ def bench_arm_springs_pd(report: dict[str, Any]) -> None:
     best = min(limbsim.run(sc).stats["wall_time_s"] for _ in range(REPEATS))
     case: dict[str, Any] = {"limbsim_ns_per_step": best / 10_000 * 1e9}
     try:
-        from limbsim.export.mjcf import installed_passive_callback, mujoco_passive_callback
+        from limbsim.io.export.mjcf import installed_passive_callback, mujoco_passive_callback
 
         passive = sc.resolved_passive()
         model = mujoco_model(b.chain, passive)
@@ -249,7 +249,7 @@ def bench_arm_springs_pd(report: dict[str, Any]) -> None:
 
 
 def bench_batch(report: dict[str, Any]) -> None:
-    from limbsim.batch import Batch
+    from limbsim.sim.batch import Batch
 
     chain = _arm()
     b = Batch(chain, passive=_damping())
@@ -285,10 +285,10 @@ def bench_knee(report: dict[str, Any]) -> None:
     pw = min(limbsim.run(pend).stats["wall_time_s"] for _ in range(REPEATS))
     case: dict[str, Any] = {"limbsim_ns_per_step": pw / 10_000 * 1e9}
     try:
-        from limbsim.export.mjcf import installed_passive_callback, mujoco_passive_callback
-        from limbsim.model import build_chain
-        from limbsim.scenario import resolved_passive
-        from limbsim.subject import Subject
+        from limbsim.io.export.mjcf import installed_passive_callback, mujoco_passive_callback
+        from limbsim.model.chain import build_chain
+        from limbsim.model.scenario import resolved_passive
+        from limbsim.model.subject import Subject
 
         chain = build_chain("knee", Subject(70.0, 1.72), "winter", 9.81)
         passive = resolved_passive(pend)
@@ -325,7 +325,7 @@ def bench_floor(report: dict[str, Any]) -> None:
     """Cost of one RK4 step of the 3-link arm if only its arithmetic counted."""
     from numba import njit
 
-    from limbsim import elementary
+    from limbsim.physics import elementary
 
     @njit
     def trig_cost(x: np.ndarray) -> float:

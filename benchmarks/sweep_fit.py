@@ -46,7 +46,7 @@ def population_spec(runs: int) -> dict:
 
 def sweep_child(runs: int, out: str) -> dict:
     """In a fresh interpreter: warm the kernel, run the sweep, report time and peak memory."""
-    from limbsim.batch import Batch
+    from limbsim.sim.batch import Batch
     from limbsim.sweep import read_sweep, run_sweep
 
     Batch.from_scenario("knee-pendulum").run(64, duration=0.05, keep="every")  # lanes too
@@ -83,8 +83,8 @@ def bench_fit() -> dict:
     from scipy.interpolate import CubicSpline
 
     import limbsim
-    from limbsim.batch import Batch
-    from limbsim.fit import fit_pendulum
+    from limbsim.analysis.fit import fit_pendulum
+    from limbsim.sim.batch import Batch
 
     Batch.from_scenario("knee-pendulum").run(64, duration=0.05, keep="every")  # lanes too
     truth = {"c": 0.6, "k1": 8.0, "k3": 4.0}

@@ -4,7 +4,7 @@
 """
 
 import limbsim
-from limbsim.analysis import pendulum_metrics
+from limbsim.analysis.pendulum import pendulum_metrics
 
 for label, overrides in (("default", []), ("damping x3", ["joints.knee.passive.c=3.0"])):
     res = limbsim.run("knee-pendulum", overrides)

@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from limbsim.analysis import (
+from limbsim.analysis.pendulum import (
     NORMAL_RELAXATION_INDEX,
     PendulumMetrics,
     pendulum_metrics,
@@ -21,8 +21,8 @@ from limbsim.analysis import (
     small_angle_period_s,
 )
 from limbsim.errors import InputError
-from limbsim.model import build_chain
-from limbsim.subject import Subject
+from limbsim.model.chain import build_chain
+from limbsim.model.subject import Subject
 
 # -- the analytic pendulum test: a damped linear oscillator released from full extension ------
 ZETA = 0.06
@@ -321,7 +321,7 @@ def test_simulated_pendulum_matches_small_angle_theory(tmp_path):
     with viscous damping c = 2 zeta sqrt(D m g d) only, written by Result.write_csv and read back,
     has period T0 / sqrt(1 - zeta^2) and damping ratio zeta (amplitude 4 deg: the nonlinear
     period correction theta0^2/16 is 3e-4)."""
-    from limbsim.simulation import simulate
+    from limbsim.sim.simulation import simulate
 
     chain = build_chain("knee", SUBJECT_160_60, "winter", G)
     zeta = 0.05
@@ -433,7 +433,7 @@ def test_find_peaks_equals_scipy_on_noisy_and_flat_signals():
     """limbsim's own peak finder (it spares importing scipy.signal) picks scipy's peaks."""
     from scipy.signal import find_peaks as scipy_find_peaks
 
-    from limbsim.analysis import find_peaks
+    from limbsim.analysis.pendulum import find_peaks
 
     rng = np.random.default_rng(7)
     for trial in range(200):

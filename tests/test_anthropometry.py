@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from limbsim.anthropometry import (
+from limbsim.errors import InputError
+from limbsim.model.anthropometry import (
     FOOT_ANKLE_FROM_HEEL,
     FOOT_ANKLE_HEIGHT,
     LIMBS,
@@ -22,9 +23,8 @@ from limbsim.anthropometry import (
     segments,
     table_names,
 )
-from limbsim.errors import InputError
-from limbsim.model import build_chain, build_spherical_knee, chain_constants
-from limbsim.subject import Subject
+from limbsim.model.chain import build_chain, build_spherical_knee, chain_constants
+from limbsim.model.subject import Subject
 
 BW, BH = 70.0, 1.72
 SUBJECT = Subject(mass_kg=BW, height_m=BH)

@@ -1,4 +1,4 @@
-"""The browser app's JSON API (``limbsim.app``): every endpoint, every error path, and a load test.
+"""The browser app's JSON API (``limbsim.app.server``): every endpoint, every error path, and a load test.
 
 The endpoint tests use FastAPI's test client in-process. The last tests start the real server
 (``python -m limbsim gui``) in a subprocess on a free loopback port: the CLI and ``serve``, its
@@ -27,8 +27,8 @@ import httpx
 import numpy as np
 import pytest
 
-from limbsim import app as app_module
-from limbsim.app import (
+from limbsim.app import server as app_module
+from limbsim.app.server import (
     DEFAULT_MAX_SAMPLES,
     MAX_SAVED_SAMPLES,
     MAX_STEPS,
@@ -38,11 +38,11 @@ from limbsim.app import (
     encode_series,
     warm_up,
 )
-from limbsim.cli import main
-from limbsim.model import build_chain
-from limbsim.scenario import builtin_scenarios, builtin_toml, load_scenario, scenario_to_dict
-from limbsim.simulation import run
-from limbsim.subject import Subject
+from limbsim.cli.main import main
+from limbsim.model.chain import build_chain
+from limbsim.model.scenario import builtin_scenarios, builtin_toml, load_scenario, scenario_to_dict
+from limbsim.model.subject import Subject
+from limbsim.sim.simulation import run
 
 with warnings.catch_warnings():  # starlette's notice about httpx versions, not about this code
     warnings.simplefilter("ignore")

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import limbsim
-from limbsim import solvers
-from limbsim.batch import Batch
-from limbsim.model import build_chain
-from limbsim.rhs import Structure
-from limbsim.simulation import _STATUS, initial_state
-from limbsim.subject import Subject
+from limbsim.model.chain import build_chain
+from limbsim.model.subject import Subject
+from limbsim.physics.rhs import Structure
+from limbsim.sim import solvers
+from limbsim.sim.batch import Batch
+from limbsim.sim.simulation import _STATUS, initial_state
 
 FAMILIES = ["arm-active-1", "arm-passive-normal", "leg-passive", "knee-pendulum", "knee-extension"]
 

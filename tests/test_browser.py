@@ -38,9 +38,9 @@ from selenium.webdriver.chrome.service import Service  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 from selenium.webdriver.common.keys import Keys  # noqa: E402
 
-from limbsim.app import create_app, decode_series, warm_up  # noqa: E402
-from limbsim.model import build_chain  # noqa: E402
-from limbsim.subject import Subject  # noqa: E402
+from limbsim.app.server import create_app, decode_series, warm_up  # noqa: E402
+from limbsim.model.chain import build_chain  # noqa: E402
+from limbsim.model.subject import Subject  # noqa: E402
 
 HEADLESS = ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
             "--no-first-run", "--disable-background-networking", "--disable-component-update",

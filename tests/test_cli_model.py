@@ -1,6 +1,6 @@
 """``limbsim model``: the course's numbers, the three output formats and the error contract.
 
-Runs in-process through ``limbsim.cli.main`` except one subprocess test of ``python -m limbsim``.
+Runs in-process through ``limbsim.cli.main.main`` except one subprocess test of ``python -m limbsim``.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from limbsim.cli import main
+from limbsim.cli.main import main
 
 BASE = ["--height", "1.72", "--mass", "70", "--segments", "course"]
 
@@ -186,5 +186,5 @@ def test_python_m_limbsim_entry_point_without_sympy() -> None:
     assert json.loads(proc.stdout)["constants"]["K11"] == pytest.approx(0.185, abs=5e-4)
     imported = [line.rsplit("|", 1)[-1].strip() for line in proc.stderr.splitlines()
                 if line.startswith("import time:")]
-    assert "limbsim.cli" in imported
+    assert "limbsim.cli.main" in imported
     assert not [m for m in imported if m == "sympy" or m.startswith("sympy.")]

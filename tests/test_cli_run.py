@@ -7,7 +7,7 @@ import json
 import subprocess
 import sys
 
-from limbsim.cli import main
+from limbsim.cli.main import main
 
 
 def test_run_writes_the_contract_columns_and_summary(tmp_path, capsys):

@@ -1,8 +1,8 @@
 """The generated, unrolled right-hand sides against the chain's own loop-and-array mechanics.
 
-limbsim.rhs.rhs_source writes M, V + G and the L D L^T solve out for each structure; here its
-accelerations are checked against :meth:`limbsim.model.Chain.accelerations` (closed-form loops
-and :func:`limbsim.dynamics.solve_spd`) at random states, with every joint moment of the
+limbsim.physics.rhs.rhs_source writes M, V + G and the L D L^T solve out for each structure; here its
+accelerations are checked against :meth:`limbsim.model.chain.Chain.accelerations` (closed-form loops
+and :func:`limbsim.physics.dynamics.solve_spd`) at random states, with every joint moment of the
 structure acting, and the three generated variants (with and without signals, and a batch's
 wider structure whose extra terms are zero) are checked to give the same derivative. A first
 run on an empty JIT cache compiles its result's kernels in a second process.
@@ -19,13 +19,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from limbsim import codegen
-from limbsim.model import build_chain
-from limbsim.muscle import Muscle, Stimulation
-from limbsim.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
-from limbsim.rhs import WS_ACTIVE, WS_COUPLED, WS_DAMPING, WS_ELASTIC, WS_MUSCLE, Structure, workspace
-from limbsim.simulation import active_rows, coupled_rows, initial_state, kernel_model, passive_rows
-from limbsim.subject import Subject
+from limbsim.model.chain import build_chain
+from limbsim.model.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
+from limbsim.model.subject import Subject
+from limbsim.physics import codegen
+from limbsim.physics.muscle import Muscle, Stimulation
+from limbsim.physics.rhs import WS_ACTIVE, WS_COUPLED, WS_DAMPING, WS_ELASTIC, WS_MUSCLE, Structure, workspace
+from limbsim.sim.simulation import active_rows, coupled_rows, initial_state, kernel_model, passive_rows
 
 PD = {"kp": 40.0, "kd": 2.0, "offset_deg": 10.0, "amplitude_deg": 20.0, "frequency_hz": 0.7,
       "phase_deg": 30.0, "torque_limit_n_m": 15.0}
@@ -95,8 +95,8 @@ def test_signals_and_a_wider_structure_give_the_same_derivative(kind: str) -> No
 COLD_RUN = """
 import json, sys
 import limbsim
-from limbsim import codegen
-from limbsim.result import energy_signals
+from limbsim.physics import codegen
+from limbsim.sim.result import energy_signals
 res = limbsim.run(limbsim.load_scenario("knee-pendulum", ["simulation.duration_s=0.5"]))
 signals = [m.joint_signals.stats for m in codegen._loaded.values()] + [energy_signals.stats]
 print(json.dumps({"hits": sum(sum(s.cache_hits.values()) for s in signals),

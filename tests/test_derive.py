@@ -1,4 +1,4 @@
-"""The SymPy derivation (limbsim.derive) against the closed form (limbsim.model/dynamics).
+"""The SymPy derivation (limbsim.analysis.symbolic) against the closed form (limbsim.model/dynamics).
 
 The derivation starts from the geometry only (COM positions, T, V, Euler-Lagrange), so agreement
 at rounding level on random states checks the closed-form constants A, B, Gs, Gk and the
@@ -16,10 +16,10 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from limbsim import derive
+from limbsim.analysis import symbolic as derive
 from limbsim.errors import InputError
-from limbsim.model import Chain, SphericalKnee, build_model
-from limbsim.subject import Subject
+from limbsim.model.chain import Chain, SphericalKnee, build_model
+from limbsim.model.subject import Subject
 
 TOL = 1e-12
 SUBJECT = Subject(mass_kg=70.0, height_m=1.72)

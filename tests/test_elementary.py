@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from limbsim import elementary
 from limbsim._jit import njit
+from limbsim.physics import elementary
 
 
 @njit()

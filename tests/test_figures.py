@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from limbsim import animation, figures
 from limbsim.errors import InputError, LimbsimError
-from limbsim.model import build_chain
-from limbsim.muscle import FL_KINDS, force_length, force_velocity
-from limbsim.simulation import run
-from limbsim.subject import Subject
+from limbsim.model.chain import build_chain
+from limbsim.model.subject import Subject
+from limbsim.physics.muscle import FL_KINDS, force_length, force_velocity
+from limbsim.sim.simulation import run
+from limbsim.views import animation, figures
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts" / "figures"
 SHORT = ["simulation.duration_s=3", "simulation.dt_s=0.001", "simulation.save_every=10"]
@@ -97,7 +97,7 @@ def test_knee_figure_has_the_seeds_ten_charts_with_the_run_data(runs):
 
 
 def test_force_length_and_velocity_curves_are_the_models(runs):
-    """With the muscle given, the curves are limbsim.muscle's; from the columns alone, the same
+    """With the muscle given, the curves are limbsim.physics.muscle's; from the columns alone, the same
     curves are recovered from the operating points."""
     r = runs["knee-extension"]
     m = r.scenario.muscle.build()
@@ -209,7 +209,7 @@ def test_two_angle_knee_figure_and_animation(runs, tmp_path):
 
 
 class StandIn:
-    """What limbsim.analysis.pendulum_metrics returns, as far as the figure needs it."""
+    """What limbsim.analysis.pendulum.pendulum_metrics returns, as far as the figure needs it."""
 
     def __init__(self, **metrics):
         self.metrics = metrics
@@ -253,7 +253,7 @@ def test_pendulum_figure_marks_the_metrics_and_tolerates_missing_keys(runs):
 
 
 def test_pendulum_figure_with_the_analysis_metrics(runs):
-    analysis = pytest.importorskip("limbsim.analysis")
+    analysis = pytest.importorskip("limbsim.analysis.pendulum")
     r = runs["knee-pendulum"]
     metrics = analysis.pendulum_metrics(r.t, r["knee_deg"])
     d = metrics.to_dict()
@@ -298,7 +298,7 @@ def test_plot_saved_run_reproduces_the_figures(runs, tmp_path, name):
     r = runs[name]
     pendulum = None
     if name == "knee-pendulum":
-        pendulum = pytest.importorskip("limbsim.analysis").pendulum_metrics(r.t, r["knee_deg"])
+        pendulum = pytest.importorskip("limbsim.analysis.pendulum").pendulum_metrics(r.t, r["knee_deg"])
     direct = figures.write_result_figures(r, tmp_path / "direct", pendulum=pendulum, dpi=50)
     r.write(tmp_path / "run")
     replotted = figures.plot_saved_run(tmp_path / "run", dpi=50)
@@ -402,7 +402,7 @@ def test_mp4_with_ffmpeg(runs, tmp_path):
 
 
 def test_simulation_path_does_not_import_matplotlib():
-    for module in ("limbsim", "limbsim.simulation", "limbsim.result"):
+    for module in ("limbsim", "limbsim.sim.simulation", "limbsim.sim.result"):
         proc = subprocess.run([sys.executable, "-X", "importtime", "-c", f"import {module}"],
                               capture_output=True, text=True, check=True)
         imported = [line.rsplit("|", 1)[-1].strip() for line in proc.stderr.splitlines()]
@@ -411,7 +411,7 @@ def test_simulation_path_does_not_import_matplotlib():
 
 def test_one_png_per_scenario_family_in_artifacts(runs):
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    analysis = pytest.importorskip("limbsim.analysis")
+    analysis = pytest.importorskip("limbsim.analysis.pendulum")
     wanted = {"knee-extension": ("knee",), "knee-pendulum": ("knee", "pendulum"),
               "arm-passive-normal": ("joints",), "arm-active-1": ("torques",),
               "leg-passive": ("joints",), "knee-spherical-swing": ("spherical",)}

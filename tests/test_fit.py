@@ -11,9 +11,9 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 import limbsim
-from limbsim.batch import Batch
+from limbsim.analysis.fit import DEFAULT_FIT, fit_pendulum
 from limbsim.errors import InputError
-from limbsim.fit import DEFAULT_FIT, fit_pendulum
+from limbsim.sim.batch import Batch
 
 TRUTH = {"c": 0.6, "k1": 8.0, "k3": 4.0}
 SUBJECT = {"mass_kg": 80.0, "height_m": 1.80}
@@ -130,7 +130,7 @@ def test_bad_inputs_are_errors_naming_the_field(clean_trace, kwargs, field):
 
 
 def test_the_command_line(clean_trace, tmp_path, capsys):
-    from limbsim.cli import main
+    from limbsim.cli.main import main
 
     t, clean = clean_trace()
     csv = tmp_path / "trace.csv"

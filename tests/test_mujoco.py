@@ -11,17 +11,17 @@ import numpy as np
 import pytest
 
 from limbsim.errors import InputError
-from limbsim.export.mjcf import (
+from limbsim.io.export.mjcf import (
     LONG_AXIS_INERTIA_RATIO,
     NUMERIC_PREFIX,
     chain_to_mjcf,
     installed_passive_callback,
     mujoco_passive_callback,
 )
-from limbsim.model import Chain, build_chain
-from limbsim.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
-from limbsim.simulation import simulate
-from limbsim.subject import Subject
+from limbsim.model.chain import Chain, build_chain
+from limbsim.model.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
+from limbsim.model.subject import Subject
+from limbsim.sim.simulation import simulate
 
 mujoco = pytest.importorskip("mujoco")
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import limbsim
-from limbsim import muscle as M
 from limbsim.errors import InputError
-from limbsim.muscle import Muscle, Stimulation
-from limbsim.scenario import load_scenario
+from limbsim.model.scenario import load_scenario
+from limbsim.physics import muscle as M
+from limbsim.physics.muscle import Muscle, Stimulation
 
 KNEE_PASSIVE = {"knee": load_scenario("knee-extension").resolved_passive()["knee"]}
 

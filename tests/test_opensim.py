@@ -17,13 +17,13 @@ from typing import Any
 import numpy as np
 import pytest
 
-from limbsim.cli import main as cli_main
+from limbsim.cli.main import main as cli_main
 from limbsim.errors import InputError
-from limbsim.export.cli_export import export_file
-from limbsim.export.osim import LONG_AXIS_INERTIA_RATIO, chain_to_osim, passive_expression
-from limbsim.export.storage import speed_label, value_label, write_sto
-from limbsim.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
-from limbsim.simulation import run
+from limbsim.io.export.cli_export import export_file
+from limbsim.io.export.osim import LONG_AXIS_INERTIA_RATIO, chain_to_osim, passive_expression
+from limbsim.io.export.storage import speed_label, value_label, write_sto
+from limbsim.model.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
+from limbsim.sim.simulation import run
 from limbsim.validate import (
     CASE_NAMES,
     CHAOTIC_LEG_START_DEG,
@@ -275,7 +275,7 @@ def test_sto_loads_as_storage_table_and_states(osim: Any, tmp_path: Path) -> Non
     np.testing.assert_allclose(table.getDependentColumn(value_label("elbow")).to_numpy(),
                                res["elbow_deg"], rtol=1e-11, atol=1e-9)
 
-    from limbsim.scenario import load_scenario, resolved_passive
+    from limbsim.model.scenario import load_scenario, resolved_passive
 
     sc = load_scenario("arm-passive-normal")
     p = OpenSimPeer(chain_of("arm", "course"), resolved_passive(sc))
@@ -322,7 +322,7 @@ def test_export_scenario_to_osim_carries_passive_and_initial_state(osim: Any, tm
     coord.setValue(state, 0.7)
     coord.setSpeedValue(state, 1.5)
     model.realizeVelocity(state)
-    from limbsim.scenario import load_scenario, resolved_passive
+    from limbsim.model.scenario import load_scenario, resolved_passive
 
     params = resolved_passive(load_scenario("knee-pendulum"))["knee"]
     assert params is not None and params.c == 0.4
@@ -348,8 +348,8 @@ def test_export_model_kind_to_both_formats(tmp_path: Path, capfd: pytest.Capture
     assert capfd.readouterr().err == ""
     model = mujoco.MjModel.from_xml_path(str(xml))
     assert capfd.readouterr() == ("", "")
-    from limbsim.model import build_chain
-    from limbsim.subject import Subject
+    from limbsim.model.chain import build_chain
+    from limbsim.model.subject import Subject
 
     chain = build_chain("leg", Subject(80.0, 1.8), "winter", 9.81)
     assert [model.body(s.name).mass[0] for s in chain.segments] == [s.mass_kg for s in chain.segments]
@@ -377,7 +377,7 @@ def test_export_scenario_to_mjcf_keeps_initial_state_and_notes(tmp_path: Path) -
     # the pendulum scenario exported and stepped in MuJoCo is limbsim's run
     out2 = tmp_path / "pend.xml"
     export_file("arm-passive-normal", None, out2)
-    from limbsim.scenario import load_scenario, resolved_passive
+    from limbsim.model.scenario import load_scenario, resolved_passive
 
     sc = load_scenario("arm-passive-normal", ["simulation.duration_s=0.2"])
     chain = chain_of("arm", "course")

@@ -11,16 +11,16 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from limbsim import anthropometry
 from limbsim.errors import InputError
-from limbsim.passive_sets import (
+from limbsim.model import anthropometry
+from limbsim.model.passive_sets import (
     COUPLED_PASSIVE_MODELS,
     PASSIVE_SET_SOURCES,
     PASSIVE_SETS,
     PassiveParams,
     sets_with_joint,
 )
-from limbsim.scenario import (
+from limbsim.model.scenario import (
     INTEGRATORS,
     MODEL_JOINTS,
     Scenario,
@@ -34,7 +34,7 @@ from limbsim.scenario import (
     scenario_to_toml,
     with_overrides,
 )
-from limbsim.subject import Subject
+from limbsim.model.subject import Subject
 
 BUILTINS = ("arm-active-1", "arm-active-2", "arm-active-3", "arm-passive-normal",
             "arm-passive-overdamped", "arm-passive-underdamped", "knee-extension",
@@ -117,7 +117,7 @@ def test_builtin_choices() -> None:
 
 
 def test_model_joints_match_the_chains() -> None:
-    from limbsim import model
+    from limbsim.model import chain as model
 
     for kind, joints in MODEL_JOINTS.items():
         if kind == "knee-spherical":

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from limbsim.errors import SimulationError
-from limbsim.model import build_chain
-from limbsim.simulation import simulate
-from limbsim.solvers import ORDER
-from limbsim.subject import Subject
+from limbsim.model.chain import build_chain
+from limbsim.model.subject import Subject
+from limbsim.sim.simulation import simulate
+from limbsim.sim.solvers import ORDER
 
 ARM_START = {"shoulder": 35.0, "elbow": -15.0, "wrist": -10.0}
 

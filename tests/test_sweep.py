@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 import limbsim
-from limbsim.analysis import pendulum_metrics
-from limbsim.batch import Batch, batch_torques
+from limbsim.analysis.pendulum import pendulum_metrics
 from limbsim.errors import InputError
+from limbsim.sim.batch import Batch, batch_torques
 from limbsim.sweep import (
     PENDULUM_COLUMNS,
     Progress,
@@ -118,8 +118,8 @@ def test_nested_tables_and_toml_file(tmp_path):
 
 
 def test_the_command_line_and_a_base_path_relative_to_the_spec(tmp_path, capsys):
-    from limbsim.cli import main
-    from limbsim.scenario import builtin_toml
+    from limbsim.cli.main import main
+    from limbsim.model.scenario import builtin_toml
 
     (tmp_path / "my-knee.toml").write_text(builtin_toml("knee-pendulum"))
     (tmp_path / "spec.toml").write_text(
@@ -172,7 +172,7 @@ CASES = [(55.0, 1.60, 0.4), (80.0, 1.80, 0.4), (70.0, 1.72, 1.0), (95.0, 1.90, 2
 @pytest.fixture(scope="module")
 def metric_runs():
     """Four pendulum runs of 10 s through the sweep's batch path, and the same single runs."""
-    from limbsim.scenario import with_overrides
+    from limbsim.model.scenario import with_overrides
     from limbsim.sweep import _batch_trajectories  # the batch path of compute_chunk
 
     singles = [limbsim.run("knee-pendulum", [f"subject.mass_kg={m}", f"subject.height_m={h}",

@@ -20,35 +20,37 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "Subject": "limbsim.subject",
+    "Subject": "limbsim.model.subject",
     "InputError": "limbsim.errors",
     "LimbsimError": "limbsim.errors",
     "SimulationError": "limbsim.errors",
-    "Chain": "limbsim.model",
-    "SphericalKnee": "limbsim.model",
-    "build_model": "limbsim.model",
-    "build_chain": "limbsim.model",
-    "Muscle": "limbsim.muscle",
-    "Stimulation": "limbsim.muscle",
-    "Result": "limbsim.result",
-    "Scenario": "limbsim.scenario",
-    "load_scenario": "limbsim.scenario",
-    "run": "limbsim.simulation",
-    "simulate": "limbsim.simulation",
+    "Chain": "limbsim.model.chain",
+    "SphericalKnee": "limbsim.model.chain",
+    "build_model": "limbsim.model.chain",
+    "build_chain": "limbsim.model.chain",
+    "Muscle": "limbsim.physics.muscle",
+    "Stimulation": "limbsim.physics.muscle",
+    "Result": "limbsim.sim.result",
+    "Batch": "limbsim.sim.batch",
+    "Scenario": "limbsim.model.scenario",
+    "load_scenario": "limbsim.model.scenario",
+    "run": "limbsim.sim.simulation",
+    "simulate": "limbsim.sim.simulation",
 }
 
-__all__ = ["Chain", "InputError", "LimbsimError", "Muscle", "Result", "Scenario",
+__all__ = ["Batch", "Chain", "InputError", "LimbsimError", "Muscle", "Result", "Scenario",
            "SimulationError", "SphericalKnee", "Stimulation", "Subject", "build_chain",
            "build_model", "load_scenario", "run", "simulate"]
 
 if TYPE_CHECKING:
     from limbsim.errors import InputError, LimbsimError, SimulationError
-    from limbsim.model import Chain, SphericalKnee, build_chain, build_model
-    from limbsim.muscle import Muscle, Stimulation
-    from limbsim.result import Result
-    from limbsim.scenario import Scenario, load_scenario
-    from limbsim.simulation import run, simulate
-    from limbsim.subject import Subject
+    from limbsim.model.chain import Chain, SphericalKnee, build_chain, build_model
+    from limbsim.model.scenario import Scenario, load_scenario
+    from limbsim.model.subject import Subject
+    from limbsim.physics.muscle import Muscle, Stimulation
+    from limbsim.sim.batch import Batch
+    from limbsim.sim.result import Result
+    from limbsim.sim.simulation import run, simulate
 
 
 def __getattr__(name: str) -> Any:

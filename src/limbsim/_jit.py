@@ -28,8 +28,9 @@ import llvmlite.binding as llvm
 import numba
 
 #: The modules whose compiled functions call each other.
-KERNEL_MODULES = ("_jit", "elementary", "dynamics", "forces", "muscle", "rhs", "solvers", "kernels",
-                  "codegen")
+KERNEL_MODULES = ("_jit", "physics/elementary", "physics/dynamics", "physics/forces",
+                  "physics/muscle", "physics/rhs", "sim/solvers", "physics/kernels",
+                  "physics/codegen")
 
 
 def _cache_dir() -> Path:

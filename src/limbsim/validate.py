@@ -8,8 +8,8 @@ when a figure leaves its tolerance; ``tests/test_validation.py`` runs the same c
 simulated time for the peers) in ``make test``. The report is generated, never edited by hand.
 
 Peer comparisons (:func:`peer_checks`), each for the knee (course and Winter segments), the arm
-and the leg (course and Winter), exported with :func:`limbsim.export.osim.chain_to_osim` and
-:func:`limbsim.export.mjcf.chain_to_mjcf` and loaded from the files:
+and the leg (course and Winter), exported with :func:`limbsim.io.export.osim.chain_to_osim` and
+:func:`limbsim.io.export.mjcf.chain_to_mjcf` and loaded from the files:
 
 - the file loads without a warning (OpenSim's log at level ``warn``);
 - the COM positions and the joint-space mass matrix at 20 random configurations (OpenSim:
@@ -20,7 +20,7 @@ and the leg (course and Winter), exported with :func:`limbsim.export.osim.chain_
   MuJoCo's RK4 at the same dt (compared every 1 ms), for three force sets: none (free swing,
   where the mechanical energy must be conserved), viscous damping only, and damping plus the
   double-exponential passive moments (OpenSim: ``ExpressionBasedCoordinateForce``; MuJoCo: joint
-  damping plus the ``mjcb_passive`` callback of :mod:`limbsim.export.mjcf`). For each run the
+  damping plus the ``mjcb_passive`` callback of :mod:`limbsim.io.export.mjcf`). For each run the
   largest joint-angle difference and the largest difference of the mechanical energy T + V
   (OpenSim ``calcKineticEnergy + calcPotentialEnergy``; MuJoCo ``data.energy``), relative to the
   run's energy scale max(T) + max|V|. A position error dq moves T + V by at most about
@@ -46,7 +46,7 @@ damped period, damping ratio and relaxation index against the same trace and the
 Seed constants (:func:`seed_constant_checks`): the arm's K11 ... G3 (BW 70 kg, BH 1.72 m,
 g 9.81, table ``course``) and the knee's L, m, I, m L^2/4, D and m g L/2 (g 9.8) as printed in the
 course documents, to half a unit of the last printed digit, from the constants that
-``limbsim model ... --json`` prints (:func:`limbsim.matrix_form.to_dict`).
+``limbsim model ... --json`` prints (:func:`limbsim.analysis.matrix_form.to_dict`).
 
 References
 ----------
@@ -74,9 +74,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from limbsim.model import Chain, build_chain
-from limbsim.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987, PassiveParams
-from limbsim.subject import Subject
+from limbsim.model.chain import Chain, build_chain
+from limbsim.model.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987, PassiveParams
+from limbsim.model.subject import Subject
 
 Array = NDArray[np.float64]
 
@@ -150,7 +150,7 @@ class Case:
     start_deg
         Initial joint angles, deg (from rest).
     passive
-        ``{joint: params}`` for :func:`limbsim.simulation.simulate`, or None.
+        ``{joint: params}`` for :func:`limbsim.sim.simulation.simulate`, or None.
     opensim_accuracy
         OpenSim's integrator accuracy for this case.
     """
@@ -227,7 +227,7 @@ class Trajectory:
 def limbsim_trajectory(case: Case, *, dt: float = DT_S, duration: float = DURATION_S,
                        start_deg: Mapping[str, float] | None = None) -> Trajectory:
     """limbsim's RK4 run of ``case`` (every step); energy = kinetic + gravitational."""
-    from limbsim.simulation import simulate
+    from limbsim.sim.simulation import simulate
 
     chain = chain_of(case.kind, case.table)
     res = simulate(chain, initial_deg=dict(start_deg or case.start_deg), passive=case.passive,
@@ -261,7 +261,7 @@ class OpenSimPeer:
     Parameters
     ----------
     chain, passive
-        As for :func:`limbsim.export.osim.chain_to_osim`.
+        As for :func:`limbsim.io.export.osim.chain_to_osim`.
 
     Attributes
     ----------
@@ -272,7 +272,7 @@ class OpenSimPeer:
     """
 
     def __init__(self, chain: Chain, passive: Mapping[str, Any] | None = None) -> None:
-        from limbsim.export.osim import chain_to_osim
+        from limbsim.io.export.osim import chain_to_osim
 
         osim = import_opensim()
         self.osim = osim
@@ -352,8 +352,8 @@ class MuJoCoPeer:
     Parameters
     ----------
     chain, passive
-        As for :func:`limbsim.export.mjcf.chain_to_mjcf`; the elastic part of ``passive`` is
-        applied through :func:`limbsim.export.mjcf.mujoco_passive_callback` while stepping.
+        As for :func:`limbsim.io.export.mjcf.chain_to_mjcf`; the elastic part of ``passive`` is
+        applied through :func:`limbsim.io.export.mjcf.mujoco_passive_callback` while stepping.
     dt
         ``<option timestep>``, s.
     """
@@ -362,7 +362,7 @@ class MuJoCoPeer:
                  dt: float = DT_S) -> None:
         import mujoco
 
-        from limbsim.export.mjcf import chain_to_mjcf, mujoco_passive_callback
+        from limbsim.io.export.mjcf import chain_to_mjcf, mujoco_passive_callback
 
         self.mujoco = mujoco
         self.chain = chain
@@ -395,7 +395,7 @@ class MuJoCoPeer:
     def trajectory(self, q0: ArrayLike, nsteps: int, every: int = 1) -> Trajectory:
         """``nsteps`` RK4 steps from rest at ``q0``; qpos and T + V after every ``every``-th
         step (``nsteps`` a multiple of ``every``)."""
-        from limbsim.export.mjcf import installed_passive_callback
+        from limbsim.io.export.mjcf import installed_passive_callback
 
         if nsteps % every:
             raise ValueError(f"nsteps = {nsteps} is not a multiple of every = {every}")
@@ -678,8 +678,8 @@ RI_NORMAL = 1.6
 
 def literature_checks() -> list[Check]:
     """The Winter pendulum period and the ``knee-pendulum`` scenario's pendulum metrics."""
-    from limbsim.analysis import pendulum_metrics, small_angle_period_s
-    from limbsim.simulation import run
+    from limbsim.analysis.pendulum import pendulum_metrics, small_angle_period_s
+    from limbsim.sim.simulation import run
 
     winter = build_chain("knee", Subject(60.0, 1.60), "winter", 9.81)
     period = small_angle_period_s(winter)
@@ -726,8 +726,8 @@ def _half_unit(printed: str) -> float:
 
 def seed_constant_checks() -> list[Check]:
     """The seeds' printed constants against ``limbsim model ... --json``'s ``constants``."""
-    from limbsim.matrix_form import to_dict
-    from limbsim.model import build_model
+    from limbsim.analysis.matrix_form import to_dict
+    from limbsim.model.chain import build_model
 
     subject = Subject(70.0, 1.72)
     arm = to_dict(build_model("arm", subject, "course", 9.81))["constants"]
@@ -884,7 +884,7 @@ def render(report: Report, *, command: str, duration: float = DURATION_S) -> str
               "- OpenSim's `ExpressionBasedCoordinateForce` has no potential energy, so T + V is "
               "the mechanical energy in every case; it is conserved only in the free swing.",
               "- The course's two-angle `knee-spherical` model is not exported (not a rigid body "
-              "on a joint; see `limbsim.export.cli_export`).",
+              "on a joint; see `limbsim.io.export.cli_export`).",
               "- Literature figures tagged unverified in literature.md (RI ~1.6) are notes, not "
               "criteria."]
     return "\n".join(lines) + "\n"

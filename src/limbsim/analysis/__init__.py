@@ -1,0 +1,1 @@
+"""Analysis of results: pendulum-test metrics, parameter fits, the symbolic derivation and the matrix form."""

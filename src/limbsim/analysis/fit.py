@@ -1,0 +1,723 @@
+"""Identification of the passive knee from a measured pendulum test (nonlinear least squares).
+
+    limbsim fit pendulum DATA.csv --height M --mass KG [--segments TABLE] [--fit c,k1,k3]
+                                  [--initial-deg DEG] [--json] [--out DIR]
+
+The model is the ``knee-pendulum`` scenario (or ``--base``) with the subject replaced: the seated
+knee, a shank + foot segment scaled from body mass and height, gravity and the passive moment
+(DESIGN.md, :mod:`limbsim.physics.forces`)
+
+    D qdd = -m g d sin(theta) + k1 exp(-k2 (q - phi1)) - k3 exp(-k4 (phi2 - q)) - c qdot,
+
+released at rest at the trace's first sample. The chosen parameters p are found by minimizing
+the sum of squared angle residuals over the m samples of the trace (any sampling rate)
+
+    S(p) = sum_i r_i(p)^2,   r_i = q_model(t_i; p) - q_data(t_i)   (deg),
+
+with :func:`scipy.optimize.least_squares` (trust-region reflective with bounds; Branch, Coleman
+& Li 1999, SIAM J Sci Comput 21:1-23). The model is the compiled batch simulator
+(:class:`limbsim.sim.batch.Batch`, RK4 at ``dt`` = 1 ms); q_model(t_i) is the cubic Hermite
+interpolant of the simulated angle q_k and velocity v_k between steps k and k + 1,
+
+    q(t_k + s dt) = (2s^3 - 3s^2 + 1) q_k + (s^3 - 2s^2 + s) dt v_k
+                    + (-2s^3 + 3s^2) q_{k+1} + (s^3 - s^2) dt v_{k+1},   0 <= s < 1,
+
+so the data need not lie on the simulation grid (its error, at most dt^4 max|q^(4)| / 384, is
+below 1e-6 deg).
+
+Method
+------
+1. Starts: the base scenario's values and ``starts - 1`` Latin-hypercube points (McKay,
+   Beckman & Conover 1979, Technometrics 21:239-245) of the start box of each parameter
+   (log-uniform for the positive parameters, :data:`PARAMETERS`), all simulated in one batch
+   call; the ``refine`` best by S(p) are refined.
+2. Each refinement is a bounded least-squares run in scaled variables z = p / scale; its
+   Jacobian is a central difference, dr/dz_i = (r(z + h e_i) - r(z - h e_i)) / 2h with
+   h = 1e-5 max(1, |z_i|), computed as one batch call of 2p variants.
+3. The best refinement is reported with standard errors from the Jacobian J (natural units) at
+   the solution (Bates & Watts 1988, Nonlinear Regression Analysis and Its Applications,
+   ch. 2; Seber & Wild 1989, Nonlinear Regression, sec. 2.1):
+
+       sigma^2 = S(p^) / (m - p),   Cov(p^) = sigma^2 (J^T J)^-1,   se_i = sqrt(Cov_ii),
+
+   valid for independent noise of constant variance and an interior optimum (a parameter at
+   its bound is flagged). The RMS residual sqrt(S/m) should then be close to the noise level
+   (compare ``noise_estimate_deg``, :func:`limbsim.analysis.pendulum.estimate_noise_deg`).
+
+Parameters that can be fitted (``--fit``): c (N m s/rad), k1, k3 (N m), k2, k4 (1/rad, or 1/deg
+with ``exponent_unit = "deg"``), phi1_deg, phi2_deg (deg) and initial_deg (the release angle).
+The default is c, k1, k3: damping and the amplitudes of both exponential limits, with their
+rates and angles kept at the base set's (Davy & Audu 1987 in ``knee-pendulum``). k1 and phi1 are
+not identifiable together (k1 exp(-k2 (q - phi1)) = (k1 e^{k2 phi1}) e^{-k2 q} depends on them
+only through that product), nor are k3 and phi2; asking for both is an error.
+
+The release angle is fitted as well unless it is fixed (``--initial-deg DEG``): a measured
+trace's start is known only to about its noise level, and an error there biases the other
+parameters far beyond their standard errors (a release angle 0.19 deg off moved k1 by 8
+standard errors on a synthetic 8 s trace with 0.5 deg noise, while fitting it costs a wider k1
+interval, 0.14 instead of 0.03 N m). Its start value is the data's start angle as estimated by
+:func:`limbsim.analysis.pendulum.pendulum_metrics` (the smoothed first sample).
+
+Outputs (:meth:`PendulumFit.write`): ``fit.json`` (values, standard errors, units, correlation,
+RMS residual, the pendulum metrics of data and fit), ``fitted_scenario.toml`` (the base scenario
+with the subject and the fitted values: ``limbsim run`` it), ``fit_trace.csv`` (time_s,
+data_deg, fit_deg, residual_deg) and ``fit.png`` (overlay and residuals).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from limbsim.errors import InputError
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A fittable parameter of the pendulum model.
+
+    Attributes
+    ----------
+    name
+        As in ``--fit`` (the scenario key of ``[joints.knee.passive]``, or initial_deg).
+    unit
+        Unit of the value (the scenario's).
+    lower, upper
+        Default bounds of the fit.
+    start_low, start_high
+        The box the multi-start draws from.
+    log
+        Draw starts log-uniformly (positive parameters).
+    scale
+        Typical magnitude: the optimizer works in value / scale.
+    meaning
+        One line.
+    """
+
+    name: str
+    unit: str
+    lower: float
+    upper: float
+    start_low: float
+    start_high: float
+    log: bool
+    scale: float
+    meaning: str
+
+
+#: The fittable parameters with their default bounds and start boxes.
+PARAMETERS: dict[str, Parameter] = {p.name: p for p in (
+    Parameter("c", "N m s/rad", 0.0, 20.0, 0.05, 5.0, True, 1.0, "viscous damping"),
+    Parameter("k1", "N m", 0.0, 500.0, 0.5, 100.0, True, 10.0, "extension-limit amplitude"),
+    Parameter("k2", "1/rad", 0.5, 60.0, 2.0, 30.0, True, 10.0, "extension-limit rate"),
+    Parameter("k3", "N m", 0.0, 500.0, 0.5, 100.0, True, 10.0, "flexion-limit amplitude"),
+    Parameter("k4", "1/rad", 0.5, 60.0, 2.0, 30.0, True, 10.0, "flexion-limit rate"),
+    Parameter("phi1_deg", "deg", -30.0, 60.0, -10.0, 30.0, False, 10.0, "extension-limit angle"),
+    Parameter("phi2_deg", "deg", 60.0, 200.0, 80.0, 150.0, False, 10.0, "flexion-limit angle"),
+    Parameter("initial_deg", "deg", -30.0, 60.0, -10.0, 10.0, False, 10.0,
+              "release angle (knee flexion at the trace's first sample)"),
+)}
+#: Parameters fitted by default.
+DEFAULT_FIT = ("c", "k1", "k3")
+#: Default number of starts simulated, and of those refined by least squares.
+DEFAULT_STARTS = 16
+DEFAULT_REFINE = 3
+#: Central-difference step of the Jacobian, relative, in scaled variables.
+JACOBIAN_STEP = 1e-5
+#: Largest number of residual evaluations of one refinement.
+MAX_EVALUATIONS = 100
+
+
+# --------------------------------------------------------------------------------------------
+# The model at the data's times
+# --------------------------------------------------------------------------------------------
+class PendulumModel:
+    """The knee pendulum of a scenario, simulated for many parameter vectors at once.
+
+    Parameters
+    ----------
+    scenario
+        A knee-model :class:`~limbsim.model.scenario.Scenario` (its subject and passive set are the
+        base; its ``[simulation]`` is not used).
+    time_s
+        Data times, s; the first is the release.
+    names
+        The parameters that vary (keys of :data:`PARAMETERS`).
+    initial_deg
+        Release angle when ``initial_deg`` is not among ``names``.
+    dt
+        RK4 step, s.
+    """
+
+    def __init__(self, scenario: Any, time_s: np.ndarray, names: Sequence[str], *,
+                 initial_deg: float, dt: float = 1e-3) -> None:
+        from limbsim.model.scenario import resolved_passive
+        from limbsim.physics.forces import RAD2DEG
+        from limbsim.sim.batch import Batch
+
+        self.batch = Batch.from_scenario(scenario)
+        self.names = tuple(names)
+        self.dt = float(dt)
+        tau = np.asarray(time_s, dtype=float) - float(time_s[0])
+        self.nsteps = max(1, int(math.ceil(tau[-1] / self.dt - 1e-9)))
+        self.duration = self.nsteps * self.dt
+        k = np.minimum(np.floor(tau / self.dt).astype(np.int64), self.nsteps - 1)
+        s = tau / self.dt - k
+        self._k = k
+        self._h = (2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2)
+        self.initial_deg = float(initial_deg)
+        passive = resolved_passive(scenario)["knee"]
+        if passive is None:
+            raise InputError("joints.knee.passive", None, "a passive knee moment in the base "
+                             "scenario (e.g. preset = \"davy-audu-1987\")")
+        self.exponent_factor = RAD2DEG if passive.exponent_unit == "deg" else 1.0
+        self.base_values = {"c": passive.c, "k1": passive.k1, "k2": passive.k2, "k3": passive.k3,
+                            "k4": passive.k4, "phi1_deg": passive.phi1_deg,
+                            "phi2_deg": passive.phi2_deg, "initial_deg": self.initial_deg}
+        self.runs = 0
+        self.variants = 0
+
+    def angles(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Knee angle (deg) at the data times for each row of ``values`` (V, p), and the status
+        of each run."""
+        values = np.atleast_2d(np.asarray(values, dtype=float))
+        V = values.shape[0]
+        passive: dict[tuple[str, str], np.ndarray] = {}
+        initial = {"knee": np.full(V, self.initial_deg)}
+        for i, name in enumerate(self.names):
+            v = values[:, i]
+            if name == "initial_deg":
+                initial = {"knee": v}
+            elif name in ("phi1_deg", "phi2_deg"):
+                passive[("knee", name[:4])] = np.radians(v)
+            elif name in ("k2", "k4"):
+                passive[("knee", name)] = v * self.exponent_factor
+            else:
+                passive[("knee", name)] = v
+        res = self.batch.run(V, initial_deg=initial, passive=passive, dt=self.dt,
+                             duration=self.duration, keep="every", save_every=1)
+        self.runs += 1
+        self.variants += V
+        q = res.joint_angles_deg()[:, :, 0]
+        w = res.joint_velocities_deg_s()[:, :, 0] * self.dt
+        k = self._k
+        h00, h10, h01, h11 = self._h
+        out = h00 * q[:, k] + h10 * w[:, k] + h01 * q[:, k + 1] + h11 * w[:, k + 1]
+        return out, res.status
+
+
+# --------------------------------------------------------------------------------------------
+# The result
+# --------------------------------------------------------------------------------------------
+@dataclass
+class PendulumFit:
+    """A fitted pendulum test.
+
+    Attributes
+    ----------
+    names, values, standard_errors, units
+        Fitted parameters, their values, standard errors (see the module docstring) and units.
+    lower, upper
+        The bounds used.
+    at_bound
+        Names of parameters that ended on a bound (their standard errors are not meaningful).
+    correlation
+        (p, p) correlation matrix of the estimates.
+    condition_number
+        Of J^T J in scaled variables (large: poorly identifiable combination).
+    rms_residual_deg, sigma_deg
+        sqrt(S/m) and sqrt(S/(m - p)).
+    noise_estimate_deg
+        The data's white-noise level (:func:`limbsim.analysis.pendulum.estimate_noise_deg`).
+    time_s, data_deg, fit_deg
+        The trace and the fitted model at its times.
+    data_metrics, fit_metrics
+        :func:`limbsim.analysis.pendulum.pendulum_metrics` of data and fit (dicts; an ``error`` key if
+        the trace does not define them).
+    scenario
+        The fitted :class:`~limbsim.model.scenario.Scenario` (subject, passive values, release angle,
+        duration of the trace).
+    starts
+        Per refined start: the start values, the final cost S/2 and evaluations.
+    evaluations, simulations
+        Batch calls and simulated variants in total.
+    initial_deg, initial_fitted
+        The release angle used (fitted or fixed).
+    wall_time_s
+        Time of the whole fit.
+    message
+        The optimizer's message of the best refinement.
+    """
+
+    names: tuple[str, ...]
+    values: dict[str, float]
+    standard_errors: dict[str, float]
+    units: dict[str, str]
+    lower: dict[str, float]
+    upper: dict[str, float]
+    at_bound: tuple[str, ...]
+    correlation: np.ndarray
+    condition_number: float
+    rms_residual_deg: float
+    sigma_deg: float
+    noise_estimate_deg: float
+    time_s: np.ndarray
+    data_deg: np.ndarray
+    fit_deg: np.ndarray
+    data_metrics: dict[str, Any]
+    fit_metrics: dict[str, Any]
+    scenario: Any
+    starts: list[dict[str, Any]]
+    evaluations: int
+    simulations: int
+    initial_deg: float
+    initial_fitted: bool
+    wall_time_s: float
+    message: str
+    subject: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def residual_deg(self) -> np.ndarray:
+        """fit - data at the data times, deg."""
+        return self.fit_deg - self.data_deg
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly summary (``fit.json``)."""
+        from limbsim.sim.result import _json_safe
+
+        params = {n: {"value": self.values[n], "standard_error": self.standard_errors[n],
+                      "unit": self.units[n], "lower": self.lower[n], "upper": self.upper[n],
+                      "at_bound": n in self.at_bound, "meaning": PARAMETERS[n].meaning}
+                  for n in self.names}
+        out = {"model": "knee pendulum (limbsim.analysis.fit)", "subject": self.subject,
+               "parameters": params,
+               "initial_deg": {"value": self.initial_deg, "fitted": self.initial_fitted},
+               "rms_residual_deg": self.rms_residual_deg, "sigma_deg": self.sigma_deg,
+               "noise_estimate_deg": self.noise_estimate_deg, "samples": int(self.time_s.size),
+               "degrees_of_freedom": int(self.time_s.size - len(self.names)),
+               "correlation": self.correlation.tolist(),
+               "condition_number": self.condition_number,
+               "data_metrics": self.data_metrics, "fit_metrics": self.fit_metrics,
+               "starts": self.starts, "evaluations": self.evaluations,
+               "simulated_variants": self.simulations, "wall_time_s": self.wall_time_s,
+               "message": self.message}
+        result: dict[str, Any] = _json_safe(out)
+        return result
+
+    def scenario_toml(self) -> str:
+        """The fitted scenario as TOML with a comment header (``limbsim run`` reads it)."""
+        from limbsim.model.scenario import scenario_to_toml
+
+        lines = ["# limbsim fit pendulum: the base scenario with the subject and the fitted values",
+                 f"# subject {self.subject.get('mass_kg')} kg, {self.subject.get('height_m')} m, "
+                 f"table {self.subject.get('segments')}"]
+        for n in self.names:
+            lines.append(f"# {n} = {self.values[n]:.6g} +- {self.standard_errors[n]:.2g} "
+                         f"{self.units[n]}" + (" (at its bound)" if n in self.at_bound else ""))
+        lines.append(f"# RMS residual {self.rms_residual_deg:.4g} deg over "
+                     f"{self.time_s.size} samples")
+        return "\n".join(lines) + "\n" + scenario_to_toml(self.scenario)
+
+    def figure(self) -> Any:
+        """Overlay of data and fit, with the residuals below (a matplotlib Figure)."""
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(9.0, 6.0), layout="constrained")
+        ax, axr = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1))
+        t = self.time_s - self.time_s[0]
+        ax.plot(t, self.data_deg, ".", ms=2.5, color="0.45", label="data")
+        ax.plot(t, self.fit_deg, "-", lw=1.6, color="C0", label="fit")
+        ax.set_ylabel("Knee flexion (deg)")
+        text = ", ".join(f"{n} = {self.values[n]:.3g} +- {self.standard_errors[n]:.2g} "
+                         f"{self.units[n]}" for n in self.names)
+        ax.set_title(f"Pendulum test fit: {text}", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right")
+        axr.plot(t, self.residual_deg, ".", ms=2.0, color="C3")
+        axr.axhline(0.0, color="0.3", lw=0.8)
+        axr.set_ylabel("Fit - data (deg)")
+        axr.set_xlabel("Time from release (s)")
+        axr.set_title(f"RMS residual {self.rms_residual_deg:.3g} deg (noise estimate "
+                      f"{self.noise_estimate_deg:.3g} deg)", fontsize=9)
+        axr.grid(alpha=0.3)
+        return fig
+
+    def write(self, out_dir: str | Path, *, figure: bool = True) -> list[Path]:
+        """Write fit.json, fitted_scenario.toml, fit_trace.csv and fit.png into ``out_dir``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        files = [out / "fit.json", out / "fitted_scenario.toml", out / "fit_trace.csv"]
+        files[0].write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        files[1].write_text(self.scenario_toml())
+        data = np.column_stack([self.time_s, self.data_deg, self.fit_deg, self.residual_deg])
+        np.savetxt(files[2], data, delimiter=",", header="time_s,data_deg,fit_deg,residual_deg",
+                   comments="", fmt="%.10g")
+        if figure:
+            fig = self.figure()
+            fig.savefig(out / "fit.png", dpi=120)
+            files.append(out / "fit.png")
+        return files
+
+
+# --------------------------------------------------------------------------------------------
+# Fitting
+# --------------------------------------------------------------------------------------------
+def _check_names(fit: Sequence[str] | str) -> tuple[str, ...]:
+    names = tuple(s.strip() for s in (fit.split(",") if isinstance(fit, str) else fit)
+                  if s.strip())
+    allowed = ", ".join(PARAMETERS)
+    if not names:
+        raise InputError("--fit", fit, f"a comma-separated list of {allowed}")
+    for n in names:
+        if n not in PARAMETERS:
+            import difflib
+
+            close = difflib.get_close_matches(n, list(PARAMETERS), n=1)
+            raise InputError("--fit", n, allowed, f"did you mean {close[0]}?" if close else None)
+    if len(set(names)) != len(names):
+        raise InputError("--fit", ",".join(names), "each parameter once")
+    for amp, angle in (("k1", "phi1_deg"), ("k3", "phi2_deg")):
+        if amp in names and angle in names:
+            raise InputError("--fit", ",".join(names), f"not both {amp} and {angle}",
+                             f"{amp} exp(-k (q - phi)) depends on {amp} and {angle} only "
+                             f"through {amp} e^(k phi): fit one of them")
+    return names
+
+
+def fit_pendulum(time_s: Sequence[float] | np.ndarray, knee_deg: Sequence[float] | np.ndarray,
+                 *, mass_kg: float, height_m: float, segments: str = "winter",
+                 fit: Sequence[str] | str = DEFAULT_FIT, base: Any = "knee-pendulum",
+                 initial_deg: float | None = None,
+                 bounds: Mapping[str, tuple[float, float]] | None = None,
+                 starts: int = DEFAULT_STARTS, refine: int = DEFAULT_REFINE, dt: float = 1e-3,
+                 seed: int = 0, progress: bool = False) -> PendulumFit:
+    """Fit passive knee parameters to a pendulum-test trace (see the module docstring).
+
+    Parameters
+    ----------
+    time_s, knee_deg
+        The trace: times (s, increasing, any rate; the first is the release) and knee flexion
+        (deg, 0 = full extension, 90 = hanging), possibly noisy.
+    mass_kg, height_m, segments
+        The subject, replacing the base scenario's.
+    fit
+        Names of :data:`PARAMETERS` (a list or "c,k1,k3").
+    base
+        The base scenario (a knee-model name, path or Scenario).
+    initial_deg
+        None (default): the release angle is fitted too (it is added to ``fit``), starting from
+        the data's estimated start angle. A number: the release angle is fixed there, unless
+        ``initial_deg`` is in ``fit``, where it is the start value.
+    bounds
+        Per-parameter (lower, upper) replacing the defaults of :data:`PARAMETERS`.
+    starts, refine
+        Starts simulated, and of those the best refined by least squares.
+    dt
+        RK4 step of the model, s.
+    seed
+        Seed of the Latin-hypercube starts.
+    progress
+        Draw a progress bar on stderr.
+
+    Raises
+    ------
+    InputError
+        For a bad trace, subject, parameter list, bound or base scenario.
+    """
+    from scipy.optimize import least_squares
+    from scipy.stats import qmc
+
+    from limbsim.analysis.pendulum import check_trace, estimate_noise_deg, pendulum_metrics
+    from limbsim.model.scenario import Scenario, load_scenario, scenario_from_dict, scenario_to_dict
+    from limbsim.sweep import Progress
+
+    t_start = time.perf_counter()
+    t, y = check_trace(time_s, knee_deg)
+    names = _check_names(fit)
+    if initial_deg is None and "initial_deg" not in names:
+        names = names + ("initial_deg",)
+    if not isinstance(starts, int) or starts < 1:
+        raise InputError("starts", starts, "an integer >= 1")
+    if not isinstance(refine, int) or not 1 <= refine:
+        raise InputError("refine", refine, "an integer >= 1")
+    refine = min(refine, starts)
+    if not (isinstance(dt, int | float) and 0 < dt <= 0.01):
+        raise InputError("dt", dt, "0 < dt <= 0.01 s")
+    if t.size <= len(names):
+        raise InputError("time_s", f"{t.size} samples", f"more samples than parameters ({len(names)})")
+
+    sc0 = base if isinstance(base, Scenario) else load_scenario(base)
+    if sc0.model != "knee" or sc0.muscle is not None:
+        raise InputError("--base", getattr(base, "model", base), "a knee-model scenario without a "
+                         "muscle (the pendulum test), e.g. knee-pendulum")
+    d = scenario_to_dict(sc0)
+    d["subject"] = {**d["subject"], "mass_kg": float(mass_kg), "height_m": float(height_m),
+                    "segments": segments}
+    duration = float(t[-1] - t[0])
+    d["simulation"] = {**d.get("simulation", {}), "duration_s": max(duration, dt), "dt_s": dt,
+                       "integrator": "rk4", "save_every": 1, "settle": False}
+    sc = scenario_from_dict(d)
+
+    try:
+        data_metrics: dict[str, Any] = pendulum_metrics(t, y).to_dict()
+    except InputError as exc:
+        data_metrics = {"error": str(exc)}
+    if initial_deg is None:  # fitted, from the data's (smoothed) start angle
+        start_est = data_metrics.get("start_deg")
+        initial_deg = float(start_est) if isinstance(start_est, float) else float(y[0])
+    elif not (isinstance(initial_deg, int | float) and math.isfinite(initial_deg)):
+        raise InputError("--initial-deg", initial_deg, "a finite angle in deg")
+    model = PendulumModel(sc, t, names, initial_deg=initial_deg, dt=dt)
+
+    lo, hi, scale = _bounds(names, bounds, model)
+    base_vals = np.array([model.base_values[n] for n in names], dtype=float)
+    x_base = np.clip(base_vals, lo, hi)
+    unit_cube = qmc.LatinHypercube(d=len(names), seed=seed).random(max(starts - 1, 0))
+    box_lo, box_hi, logs = _start_box(names, model, lo, hi)
+    safe_lo, safe_hi = np.where(logs, box_lo, 1.0), np.where(logs, box_hi, 1.0)
+    log_box = np.exp(np.log(safe_lo) + unit_cube * (np.log(safe_hi) - np.log(safe_lo)))
+    box = np.where(logs, log_box, box_lo + unit_cube * (box_hi - box_lo))
+    candidates = np.vstack([x_base[None], box])
+
+    bar = Progress(refine, "fit", unit="starts", enabled=progress)
+    q, status = model.angles(candidates)
+    costs = np.where(status == "completed", 0.5 * np.sum((q - y) ** 2, axis=1), np.inf)
+    order = np.argsort(costs, kind="stable")[:refine]
+
+    cache: dict[bytes, np.ndarray] = {}
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        key = z.tobytes()
+        if key not in cache:
+            qz, st = model.angles((z * scale)[None])
+            r = qz[0] - y
+            if st[0] != "completed":
+                r = r + 1e3 * np.sign(r + 1e-300)  # a diverged trial: reject it
+            if len(cache) > 64:
+                cache.clear()
+            cache[key] = r
+        return cache[key].copy()
+
+    def jacobian(z: np.ndarray) -> np.ndarray:
+        p = z.size
+        h = JACOBIAN_STEP * np.maximum(1.0, np.abs(z))
+        trial = np.repeat(z[None], 2 * p, axis=0)
+        trial[np.arange(p), np.arange(p)] += h
+        trial[p + np.arange(p), np.arange(p)] -= h
+        qz, _ = model.angles(trial * scale)
+        return ((qz[:p] - qz[p:]) / (2.0 * h[:, None])).T
+
+    results = []
+    for rank, idx in enumerate(order):
+        z0 = np.clip(candidates[idx] / scale, lo / scale, hi / scale)
+        calls = model.runs
+        bar.update(0, note=f"start {rank + 1}/{len(order)}")
+        sol = least_squares(residual, z0, jac=jacobian, bounds=(lo / scale, hi / scale),
+                            method="trf", x_scale=1.0, max_nfev=MAX_EVALUATIONS,
+                            callback=_reporter(bar, f"start {rank + 1}/{len(order)}"))
+        results.append({"start": {n: float(v) for n, v in zip(names, candidates[idx],
+                                                               strict=True)},
+                        "start_cost": float(costs[idx]), "cost": float(sol.cost),
+                        "batch_calls": model.runs - calls, "message": str(sol.message),
+                        "solution": sol})
+        bar.update(1)
+    bar.close()
+    best = min(results, key=lambda r: r["cost"])
+    sol = best["solution"]
+    z = np.asarray(sol.x, dtype=float)
+    x = z * scale
+    r = residual(z)
+    m, p = r.size, len(names)
+    J = jacobian(z) / scale  # dr/dp in natural units
+    rss = float(r @ r)
+    sigma2 = rss / (m - p)
+    Jz = J * scale
+    U, S, Vt = np.linalg.svd(Jz, full_matrices=False)
+    cond = float((S[0] / S[-1]) ** 2) if S[-1] > 0 else math.inf
+    if S[-1] > S[0] * 1e-12:
+        cov_z = (Vt.T / S**2) @ Vt * sigma2
+        cov = cov_z * np.outer(scale, scale)
+        se = np.sqrt(np.diag(cov))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            corr = cov / np.outer(se, se)
+    else:
+        se = np.full(p, math.inf)
+        corr = np.full((p, p), math.nan)
+    at_bound = tuple(n for n, v, a, b in zip(names, x, lo, hi, strict=True)
+                     if (np.isfinite(a) and abs(v - a) <= 1e-6 * max(abs(a), scale[names.index(n)]))
+                     or (np.isfinite(b) and abs(v - b) <= 1e-6 * max(abs(b), scale[names.index(n)])))
+
+    fit_q = r + y
+    try:
+        fit_metrics: dict[str, Any] = pendulum_metrics(t, fit_q).to_dict()
+    except InputError as exc:
+        fit_metrics = {"error": str(exc)}
+    values = {n: float(v) for n, v in zip(names, x, strict=True)}
+    fitted = _fitted_scenario(sc, values, initial_deg if "initial_deg" not in values
+                              else values["initial_deg"])
+    for res in results:
+        res.pop("solution")
+    return PendulumFit(
+        names=names, values=values,
+        standard_errors={n: float(s) for n, s in zip(names, se, strict=True)},
+        units={n: _unit(n, model) for n in names},
+        lower={n: float(a) for n, a in zip(names, lo, strict=True)},
+        upper={n: float(b) for n, b in zip(names, hi, strict=True)},
+        at_bound=at_bound, correlation=np.asarray(corr), condition_number=cond,
+        rms_residual_deg=math.sqrt(rss / m), sigma_deg=math.sqrt(sigma2),
+        noise_estimate_deg=estimate_noise_deg(y), time_s=t, data_deg=y, fit_deg=fit_q,
+        data_metrics=data_metrics, fit_metrics=fit_metrics, scenario=fitted, starts=results,
+        evaluations=model.runs, simulations=model.variants,
+        initial_deg=float(values.get("initial_deg", initial_deg)),
+        initial_fitted="initial_deg" in values, wall_time_s=time.perf_counter() - t_start,
+        message=str(sol.message),
+        subject={"mass_kg": float(mass_kg), "height_m": float(height_m), "segments": segments})
+
+
+def _reporter(bar: Any, label: str) -> Callable[[Any], None]:
+    """A least_squares callback showing the cost on the progress bar (scipy passes the
+    OptimizeResult to a callback whose one parameter is named ``intermediate_result``)."""
+    def report(intermediate_result: Any) -> None:
+        bar.update(0, note=f"{label}, cost {intermediate_result.cost:.4g}")
+    return report
+
+
+def _unit(name: str, model: PendulumModel) -> str:
+    if name in ("k2", "k4") and model.exponent_factor != 1.0:
+        return "1/deg"
+    return PARAMETERS[name].unit
+
+
+def _bounds(names: Sequence[str], bounds: Mapping[str, tuple[float, float]] | None,
+            model: PendulumModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lower and upper bounds and scales, in the scenario's units."""
+    lo, hi, scale = [], [], []
+    for n in names:
+        par = PARAMETERS[n]
+        factor = model.exponent_factor if n in ("k2", "k4") else 1.0
+        a, b = par.lower / factor, par.upper / factor
+        if bounds and n in bounds:
+            try:
+                a, b = (float(v) for v in bounds[n])
+            except (TypeError, ValueError):
+                raise InputError(f"bounds.{n}", bounds[n], "(lower, upper) numbers") from None
+        if not a < b:
+            raise InputError(f"bounds.{n}", (a, b), "lower < upper")
+        lo.append(a)
+        hi.append(b)
+        scale.append(par.scale / factor)
+    for n in (bounds or {}):
+        if n not in names:
+            raise InputError(f"bounds.{n}", bounds[n] if bounds else None,
+                             "bounds of fitted parameters: " + ", ".join(names))
+    return np.array(lo), np.array(hi), np.array(scale)
+
+
+def _start_box(names: Sequence[str], model: PendulumModel, lo: np.ndarray, hi: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The multi-start box of each parameter, inside its bounds."""
+    a, b, logs = [], [], []
+    for i, n in enumerate(names):
+        par = PARAMETERS[n]
+        factor = model.exponent_factor if n in ("k2", "k4") else 1.0
+        s_lo, s_hi = par.start_low / factor, par.start_high / factor
+        if n == "initial_deg":
+            s_lo, s_hi = model.initial_deg + par.start_low, model.initial_deg + par.start_high
+        s_lo, s_hi = max(s_lo, lo[i]), min(s_hi, hi[i])
+        if not s_lo < s_hi:
+            s_lo, s_hi = lo[i], hi[i]
+        use_log = par.log and s_lo > 0
+        a.append(s_lo)
+        b.append(s_hi)
+        logs.append(use_log)
+    return np.array(a), np.array(b), np.array(logs)
+
+
+def _fitted_scenario(sc: Any, values: Mapping[str, float], initial_deg: float) -> Any:
+    """The base scenario with the fitted passive values and release angle."""
+    from limbsim.model.scenario import scenario_from_dict, scenario_to_dict
+
+    d = scenario_to_dict(sc)
+    passive = d["joints"]["knee"]["passive"]
+    for n, v in values.items():
+        if n != "initial_deg":
+            passive[n] = float(v)
+    d["initial"]["knee_deg"] = float(initial_deg)
+    d["description"] = "Pendulum test fitted by limbsim fit pendulum"
+    return scenario_from_dict(d)
+
+
+# --------------------------------------------------------------------------------------------
+# Command line
+# --------------------------------------------------------------------------------------------
+#: Metrics printed side by side for data and fit.
+_SHOWN_METRICS = ("start_deg", "rest_deg", "first_flexion_peak_deg", "first_extension_peak_deg",
+                  "relaxation_index", "damped_period_s", "number_of_oscillations",
+                  "damping_ratio")
+
+
+def cli_run(args: Any) -> int:
+    """``limbsim fit pendulum DATA.csv --height M --mass KG ...``."""
+    from limbsim.analysis.pendulum import read_trace
+
+    t, angle = read_trace(args.file, args.angle_column)
+    progress = sys.stderr.isatty() and not args.no_progress
+    result = fit_pendulum(t, angle, mass_kg=args.mass, height_m=args.height,
+                          segments=args.segments, fit=args.fit, base=args.base,
+                          initial_deg=args.initial_deg, starts=args.starts, progress=progress)
+    files = result.write(args.out) if args.out else []
+    if args.json:
+        data = result.to_dict()
+        data["files"] = [str(f) for f in files]
+        sys.stdout.write(json.dumps(data, indent=2) + "\n")
+        return 0
+    _print_text(result, args.file, print)
+    for f in files:
+        print(f"wrote {f}")
+    return 0
+
+
+def _print_text(result: PendulumFit, source: str, out: Callable[[str], None]) -> None:
+    s = result.subject
+    out(f"pendulum fit of {source}: {result.time_s.size} samples over "
+        f"{result.time_s[-1] - result.time_s[0]:.2f} s; subject {s['mass_kg']:g} kg, "
+        f"{s['height_m']:g} m, table {s['segments']}")
+    width = max(len(n) for n in result.names)
+    for n in result.names:
+        flag = "  (at its bound: the standard error is not meaningful)" if n in result.at_bound else ""
+        out(f"  {n:<{width}} = {result.values[n]:.5g} +- {result.standard_errors[n]:.2g} "
+            f"{result.units[n]}{flag}")
+    if not result.initial_fitted:
+        out(f"  release angle fixed at {result.initial_deg:.4g} deg (--initial-deg)")
+    out(f"RMS residual {result.rms_residual_deg:.4g} deg (noise estimate "
+        f"{result.noise_estimate_deg:.3g} deg); {len(result.starts)} start(s) refined, "
+        f"{result.evaluations} batch simulations, {result.wall_time_s:.2f} s")
+    if result.condition_number > 1e10:
+        out(f"warning: J^T J is ill-conditioned ({result.condition_number:.2g}): some "
+            "combination of the parameters is not identifiable from this trace")
+    out(f"{'metric':<28} {'data':>10} {'fit':>10}")
+    for key in _SHOWN_METRICS:
+        a, b = result.data_metrics.get(key), result.fit_metrics.get(key)
+        out(f"{key:<28} {_fmt(a):>10} {_fmt(b):>10}")
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool) or v is None:
+        return "-"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+__all__ = ["DEFAULT_FIT", "PARAMETERS", "Parameter", "PendulumFit", "PendulumModel", "cli_run",
+           "fit_pendulum"]

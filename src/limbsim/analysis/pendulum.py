@@ -1,0 +1,656 @@
+"""Pendulum-test (Wartenberg) analysis of knee-angle traces, simulated or measured.
+
+The relaxed, seated subject's shank is released from full extension and swings under gravity
+(literature.md section 3). With the clinical knee angle ``knee_deg`` (flexion positive,
+0 deg = full extension, 90 deg = shank hanging) the trace starts low, overshoots the resting
+angle into flexion (the first flexion peak), swings back towards extension (the first extension
+peak) and settles near 90 deg in a decaying oscillation:
+
+    start q0 (release) -> F1 (first flexion peak, > rest) -> E1 (first extension peak, < rest)
+    -> F2 -> E2 -> ... -> rest q_r;   F1amp = F1 - q0,   Plat = |q0 - q_r|,   RI = F1amp / Plat.
+
+The metrics are those of Whelan et al. (2018), J NeuroEng Rehabil,
+doi:10.1186/s12984-018-0411-x (F1amp, plateau, relaxation index) and Martino et al. (2020),
+Front Hum Neurosci 14:602595 (number and duration of oscillations, periods, first extension
+peak, resting angle, peak velocities), plus a log-decrement damping ratio. The normalised index
+R2n = RI/1.6 is attributed to Bajd & Vodovnik (1984), J Biomed Eng 6:9-16; that attribution and
+the normal value 1.6 are widely cited but **unverified** here (literature.md tags them [U]).
+
+A typical healthy trace (omicsonline.org 2161-0673-S6-001, Fig 1; angles about the hanging
+position, flexion positive): start -1.06 rad, rest 0.009 rad, flexion peaks 0.94, 0.60, 0.38,
+0.26 rad, first extension peak -0.53 rad, periods 1.10, 1.10, 1.09 s; hence F1amp = 2.00 rad,
+plateau 1.069 rad, RI = 1.87 and a damping ratio of about 0.07 (0.069 from ln(a1/a4)/3 over
+the four flexion amplitudes a_i about rest; 0.071 from the weighted fit of this module).
+
+Entry points: :func:`pendulum_metrics`, :func:`read_trace`, :func:`small_angle_period_s`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from limbsim.errors import InputError
+
+if TYPE_CHECKING:
+    from limbsim.model.chain import Chain
+
+Array = NDArray[np.float64]
+
+#: Fewest samples a trace may have (a release, a peak either side and a tail).
+MIN_SAMPLES = 10
+#: Fraction of the trace's duration, at its end, whose mean is the resting angle.
+REST_FRACTION = 0.10
+#: Normal relaxation index of Bajd & Vodovnik (1984) [unverified], for R2n = RI / 1.6.
+NORMAL_RELAXATION_INDEX = 1.6
+#: A trace whose estimated white-noise level exceeds this (deg) is smoothed before peak finding.
+NOISE_THRESHOLD_DEG = 0.01
+#: Savitzky-Golay smoothing: window length (s, converted to an odd number of samples at the
+#: trace's sampling rate) and polynomial order. A quintic over 0.25 s passes a pendulum swing of
+#: period 0.7 to 1.4 s released from 90 deg essentially unchanged (peak angle error < 0.01 deg,
+#: peak velocity error < 0.2 deg/s) while dividing white noise by 2.7 at 100 Hz and 8.5 at 1 kHz.
+SMOOTH_WINDOW_S = 0.25
+SMOOTH_POLYORDER = 5
+#: Noise floor of the peak prominence: at least this many times the residual noise (deg) left
+#: after smoothing, so that noise ripples on the settled tail are not counted as oscillations.
+PROMINENCE_NOISE_FACTOR = 10.0
+#: Relative spread of the sampling intervals up to which a trace counts as uniformly sampled.
+UNIFORM_TOLERANCE = 1e-3
+#: Largest grid a non-uniform trace is resampled onto.
+MAX_RESAMPLED = 2_000_000
+
+
+@dataclass(frozen=True)
+class PendulumMetrics:
+    """Metrics of one pendulum-test trace; angles in deg, times in s from the release.
+
+    Every time is measured from ``release_time_s`` (the first sample of the trace, taken as the
+    moment of release: trim any hold before the release off the trace). A metric that the trace
+    does not define (no flexion peak in an overdamped trace, fewer than two peaks for a period,
+    a zero plateau for RI) is ``None``.
+
+    Attributes
+    ----------
+    release_time_s
+        ``time_s[0]``, the time origin of every other time.
+    start_deg
+        Start (release) angle: the (smoothed) trace at its first sample (on a noisy trace its
+        uncertainty is about the noise level: 0.26 deg sd for 0.3 deg noise at 100 Hz).
+    rest_deg
+        Resting (final) angle: the mean over the last 10 % of the trace's duration, or the value
+        given to :func:`pendulum_metrics`.
+    rest_given
+        True if ``rest_deg`` was given, False if estimated from the tail.
+    first_flexion_peak_deg, first_flexion_peak_time_s
+        F1, the first flexion (local maximum) peak: for the standard test (start below rest) the
+        first maximum; for a release from a flexed start the first maximum after the first
+        extension peak.
+    first_extension_peak_deg, first_extension_peak_time_s
+        E1, the first extension (local minimum) peak of the return swing: the first minimum
+        after F1 for the standard test; the first minimum for a release from a flexed start.
+    first_swing_amplitude_deg
+        F1amp, the first swing excursion (Whelan 2018): |first swing peak - start|, where the
+        first swing peak is F1 for the standard test (so F1amp = F1 - start) and E1 for a
+        release from a flexed start.
+    plateau_deg
+        Plat = |start - rest| (Whelan 2018).
+    relaxation_index
+        RI = F1amp / Plat (Whelan 2018). A relaxed knee overshoots the rest angle, RI > 1
+        (about 1.6 to 1.9 for healthy knees; 1.87 for the typical trace of literature.md); a
+        stiff or spastic knee stops short, RI <= 1 or barely above.
+    r2n
+        R2n = RI / 1.6, the normalised relaxation index attributed to Bajd & Vodovnik (1984)
+        [unverified].
+    flexion_peak_times_s, flexion_peaks_deg
+        Every flexion peak (local maximum with prominence >= ``peak_prominence_deg``), in order.
+    extension_peak_times_s, extension_peaks_deg
+        Every extension peak (local minimum, same prominence rule), in order.
+    periods_s
+        Intervals between successive flexion peaks (the periods T1, T2, ... of the literature).
+    extension_periods_s
+        Intervals between successive extension peaks.
+    half_periods_s
+        Intervals between successive peaks of either kind, in time order (release excluded).
+    damped_period_s
+        Td: median of ``periods_s`` and ``extension_periods_s`` pooled (twice the median
+        half-period when there are no two peaks of one kind). The median keeps a tail peak lost
+        in noise (one interval of two periods) from biasing Td.
+    damped_frequency_hz, damped_angular_frequency_rad_s
+        f_d = 1 / Td and omega_d = 2 pi f_d, the damped natural frequency.
+    undamped_frequency_hz
+        f_n = f_d / sqrt(1 - zeta^2), if the damping ratio is known (linear-oscillator reading).
+    number_of_oscillations
+        The number of flexion peaks (prominence >= ``peak_prominence_deg``), i.e. of complete
+        flexion-extension cycles. Some authors count half-swings instead (the "8 oscillations"
+        of the typical trace are its turning points): that is ``number_of_swings``.
+    number_of_swings
+        Number of peaks of both kinds.
+    oscillation_duration_s
+        Time from the release to the last peak of either kind.
+    peak_flexion_velocity_deg_s
+        Largest (most positive) angular velocity, deg/s: the fastest flexion swing.
+    peak_extension_velocity_deg_s
+        Most negative angular velocity, deg/s (a negative number): the fastest extension swing.
+    log_decrement
+        delta: the least-squares slope of -ln(a_i) against i for the flexion-peak amplitudes
+        a_i = F_i - rest > 0 about the rest angle, weighted by a_i^2 (the inverse variance of
+        ln a_i for a constant angle noise). For an exact exponential decay this is
+        ln(a_i / a_{i+1}) for every i.
+    log_decrements
+        ln(a_i / a_{i+1}) for each pair of successive flexion peaks with positive amplitudes.
+    damping_ratio
+        zeta = delta / sqrt(4 pi^2 + delta^2), exact for a linear damped oscillator.
+    smoothed
+        True if the trace was smoothed (Savitzky-Golay) before peak finding.
+    smoothing_window_s
+        Length of the smoothing window used (s), or None.
+    noise_deg
+        Estimated white-noise standard deviation of the input, deg (see :func:`estimate_noise_deg`).
+    peak_prominence_deg
+        The prominence threshold used: the larger of ``min_peak_prominence_deg`` and
+        ``PROMINENCE_NOISE_FACTOR`` times the residual noise after smoothing.
+    sample_rate_hz
+        Sampling rate of the (resampled, if non-uniform) trace analysed.
+    """
+
+    release_time_s: float
+    start_deg: float
+    rest_deg: float
+    rest_given: bool
+    first_flexion_peak_deg: float | None
+    first_flexion_peak_time_s: float | None
+    first_extension_peak_deg: float | None
+    first_extension_peak_time_s: float | None
+    first_swing_amplitude_deg: float | None
+    plateau_deg: float
+    relaxation_index: float | None
+    r2n: float | None
+    flexion_peak_times_s: tuple[float, ...]
+    flexion_peaks_deg: tuple[float, ...]
+    extension_peak_times_s: tuple[float, ...]
+    extension_peaks_deg: tuple[float, ...]
+    periods_s: tuple[float, ...]
+    extension_periods_s: tuple[float, ...]
+    half_periods_s: tuple[float, ...]
+    damped_period_s: float | None
+    damped_frequency_hz: float | None
+    damped_angular_frequency_rad_s: float | None
+    undamped_frequency_hz: float | None
+    number_of_oscillations: int
+    number_of_swings: int
+    oscillation_duration_s: float | None
+    peak_flexion_velocity_deg_s: float
+    peak_extension_velocity_deg_s: float
+    log_decrement: float | None
+    log_decrements: tuple[float, ...]
+    damping_ratio: float | None
+    smoothed: bool
+    smoothing_window_s: float | None
+    noise_deg: float
+    peak_prominence_deg: float
+    sample_rate_hz: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly values (floats, ints, bools, lists, None), keys with their units.
+
+        Non-finite floats become None, tuples become lists."""
+        return {f.name: _json_value(getattr(self, f.name)) for f in fields(self)}
+
+
+def _json_value(v: Any) -> Any:
+    if isinstance(v, tuple | list):
+        return [_json_value(x) for x in v]
+    if isinstance(v, bool | np.bool_):
+        return bool(v)
+    if isinstance(v, int | np.integer):
+        return int(v)
+    if isinstance(v, float | np.floating):
+        return float(v) if math.isfinite(float(v)) else None
+    return v
+
+
+# -- input checks ---------------------------------------------------------------------------
+def _as_vector(x: ArrayLike, field: str) -> Array:
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(field, _short(x), "a one-dimensional sequence of numbers") from None
+    if a.ndim != 1:
+        raise InputError(field, f"an array of shape {a.shape}", "a one-dimensional sequence")
+    return a
+
+
+def _short(x: Any) -> Any:
+    text = repr(x)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def check_trace(time_s: ArrayLike, angle: ArrayLike, *, time_field: str = "time_s",
+                angle_field: str = "knee_deg") -> tuple[Array, Array]:
+    """Return (t, angle) as float arrays if they form a valid trace, else raise InputError.
+
+    A valid trace has at least :data:`MIN_SAMPLES` samples, equal lengths, finite values and
+    strictly increasing times. Errors name the field and, where it helps, the sample index."""
+    t = _as_vector(time_s, time_field)
+    y = _as_vector(angle, angle_field)
+    if t.shape[0] < MIN_SAMPLES:
+        raise InputError(time_field, f"{t.shape[0]} samples", f"at least {MIN_SAMPLES} samples")
+    if y.shape[0] != t.shape[0]:
+        raise InputError(angle_field, f"{y.shape[0]} samples",
+                         f"as many samples as {time_field} ({t.shape[0]})")
+    for a, name in ((t, time_field), (y, angle_field)):
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(f"{name}[{i}]", float(a[i]), "finite numbers (no NaN or infinity)")
+    dt = np.diff(t)
+    bad = np.flatnonzero(dt <= 0.0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise InputError(f"{time_field}[{i}]", float(t[i]),
+                         f"strictly increasing times (it follows {time_field}[{i - 1}] = "
+                         f"{float(t[i - 1])!r})")
+    return t, y
+
+
+def _check_positive(value: float, field: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(field, value, "a positive number") from None
+    if not (math.isfinite(v) and v > 0.0):
+        raise InputError(field, value, "a positive number")
+    return v
+
+
+def _check_angle(value: float, field: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(field, value, "a finite angle in deg, or None") from None
+    if not math.isfinite(v):
+        raise InputError(field, value, "a finite angle in deg, or None")
+    return v
+
+
+# -- signal conditioning --------------------------------------------------------------------
+def _uniform(t: Array, y: Array) -> tuple[Array, Array]:
+    """The trace on a uniform grid: itself if already uniform, else a cubic-spline resampling at
+    the median sampling interval (at most :data:`MAX_RESAMPLED` points)."""
+    dt = np.diff(t)
+    med = float(np.median(dt))
+    if float(np.ptp(dt)) <= UNIFORM_TOLERANCE * med:
+        return t, y
+    duration = float(t[-1] - t[0])
+    n = max(t.shape[0], min(round(duration / med) + 1, MAX_RESAMPLED))
+    grid = np.linspace(t[0], t[-1], n)
+    from scipy.interpolate import CubicSpline  # ~0.6 s to import: only for non-uniform traces
+
+    return grid, CubicSpline(t, y)(grid)
+
+
+def estimate_noise_deg(y: ArrayLike) -> float:
+    """Robust white-noise standard deviation of a uniformly sampled trace, deg.
+
+    sigma = 1.4826 median(|d3|) / sqrt(20), with d3 the third differences: for white noise of
+    standard deviation sigma, var(d3) = (1 + 9 + 9 + 1) sigma^2 = 20 sigma^2, and 1.4826 median
+    |.| is the normal standard deviation. A pendulum swing of amplitude A and angular frequency
+    omega contributes only about A (omega dt)^3 to d3 (0.01 deg for 60 deg, 1 Hz, 100 Hz)."""
+    d3 = np.diff(np.asarray(y, dtype=np.float64), n=3)
+    if d3.size == 0:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(d3)) / math.sqrt(20.0))
+
+
+def _savgol_window(dt: float, n: int) -> int:
+    """An odd window of about :data:`SMOOTH_WINDOW_S` seconds, at most ``n`` samples (0: none)."""
+    w = int(round(SMOOTH_WINDOW_S / dt)) | 1
+    w = min(w, n if n % 2 else n - 1)
+    return w if w >= SMOOTH_POLYORDER + 2 else 0
+
+
+def find_peaks(y: ArrayLike, prominence: float) -> Array:
+    """Indices of the local maxima of ``y`` whose topographic prominence is at least
+    ``prominence``: the same peaks as ``scipy.signal.find_peaks(y, prominence=prominence)``
+    (tested), without importing scipy.signal (~0.8 s) for every pendulum run.
+
+    A maximum is a sample (or the middle of a flat run of samples) higher than both neighbours;
+    the ends are not peaks. Its prominence is its height above the higher of the lowest points
+    on either side before the signal rises above the peak again (or reaches an end)."""
+    x = np.asarray(y, dtype=np.float64)
+    n = x.shape[0]
+    if n < 3:
+        return np.empty(0, dtype=np.intp)
+    # runs of equal samples: a run higher than both neighbouring runs, not touching an end
+    starts = np.concatenate(([0], np.flatnonzero(np.diff(x) != 0.0) + 1))
+    ends = np.concatenate((starts[1:] - 1, [n - 1]))
+    v = x[starts]
+    inner = np.arange(1, v.shape[0] - 1)
+    top = inner[(v[inner - 1] < v[inner]) & (v[inner + 1] < v[inner])]
+    keep = []
+    for k in top:
+        p = (int(starts[k]) + int(ends[k])) // 2
+        height = x[p]
+        higher_left = np.flatnonzero(x[:p] > height)
+        lo = int(higher_left[-1]) + 1 if higher_left.size else 0
+        higher_right = np.flatnonzero(x[p:] > height)
+        hi = p + int(higher_right[0]) if higher_right.size else n
+        if height - max(x[lo:p + 1].min(), x[p:hi].min()) >= prominence:
+            keep.append(p)
+    return np.array(keep, dtype=np.intp)
+
+
+def _refine_peak(y: Array, i: int) -> tuple[float, float]:
+    """Sub-sample (offset in samples, value) of the extremum at ``i`` by a parabola through
+    samples i-1, i, i+1."""
+    if i <= 0 or i >= y.shape[0] - 1:
+        return 0.0, float(y[i])
+    ym, y0, yp = float(y[i - 1]), float(y[i]), float(y[i + 1])
+    curv = ym - 2.0 * y0 + yp
+    if curv == 0.0:
+        return 0.0, y0
+    off = 0.5 * (ym - yp) / curv
+    off = max(-0.5, min(0.5, off))
+    return off, y0 - 0.25 * (ym - yp) * off
+
+
+def _peaks(t: Array, y: Array, prominence: float, sign: float) -> tuple[Array, Array]:
+    """Times and values of the maxima (sign = 1) or minima (sign = -1) of ``y``."""
+    idx = find_peaks(sign * y, prominence)
+    dt = float(t[1] - t[0])
+    times, values = np.empty(idx.shape[0]), np.empty(idx.shape[0])
+    for k, i in enumerate(idx):
+        off, v = _refine_peak(y, int(i))
+        times[k], values[k] = t[i] + off * dt, v
+    return times, values
+
+
+def _log_decrement(amplitudes: Array) -> tuple[float | None, tuple[float, ...]]:
+    """(delta, per-pair decrements) from successive peak amplitudes about the rest angle."""
+    a = np.asarray(amplitudes, dtype=np.float64)
+    # Only the leading run of positive amplitudes: a peak below the rest angle ends the decay.
+    stop = int(np.argmax(a <= 0.0)) if (a <= 0.0).any() else a.shape[0]
+    a = a[:stop]
+    if a.shape[0] < 2:
+        return None, ()
+    pairs = tuple(float(math.log(a[i] / a[i + 1])) for i in range(a.shape[0] - 1))
+    k = np.arange(a.shape[0], dtype=np.float64)
+    w = a**2
+    kbar = float(np.sum(w * k) / np.sum(w))
+    lbar = float(np.sum(w * np.log(a)) / np.sum(w))
+    slope = float(np.sum(w * (k - kbar) * (np.log(a) - lbar)) / np.sum(w * (k - kbar) ** 2))
+    return -slope, pairs
+
+
+def _first_after(times: Array, values: Array, after: float) -> tuple[float | None, float | None]:
+    sel = np.flatnonzero(times > after)
+    if sel.size == 0:
+        return None, None
+    return float(values[sel[0]]), float(times[sel[0]])
+
+
+def pendulum_metrics(time_s: ArrayLike, knee_deg: ArrayLike, *, rest_deg: float | None = None,
+                     min_peak_prominence_deg: float = 0.5) -> PendulumMetrics:
+    """Pendulum-test metrics of a knee-angle trace (literature.md section 3).
+
+    Parameters
+    ----------
+    time_s
+        Sample times, s, strictly increasing; any rate, uniform or not. The first sample is
+        taken as the release.
+    knee_deg
+        Knee flexion angle, deg (flexion positive, 0 = full extension, 90 = shank hanging), or
+        any angle with flexion positive (e.g. about the hanging position), possibly noisy.
+    rest_deg
+        Resting angle, deg; by default the mean of the last 10 % of the trace's duration (let
+        the trace settle, or the oscillation left in the tail biases it).
+    min_peak_prominence_deg
+        Smallest prominence (deg) of a flexion or extension peak (:func:`scipy.signal.find_peaks`);
+        raised to ``PROMINENCE_NOISE_FACTOR`` times the residual noise on noisy traces.
+
+    Returns
+    -------
+    PendulumMetrics
+        See its attributes for every definition. The main ones, with start angle q0, resting
+        angle q_r, first flexion peak F1 and flexion peaks F_i (Whelan et al. 2018,
+        doi:10.1186/s12984-018-0411-x; Martino et al. 2020):
+
+            F1amp = F1 - q0,   Plat = |q0 - q_r|,   RI = F1amp / Plat,   R2n = RI / 1.6
+            a_i = F_i - q_r,   delta = -d ln(a_i)/di (weighted least squares),
+            zeta = delta / sqrt(4 pi^2 + delta^2),   f_d = 1 / median(T_i)
+
+        For a linear oscillator released at rest from q0 = q_r - A,
+        q(t) = q_r - A e^(-zeta omega_n t) (cos omega_d t + zeta/sqrt(1 - zeta^2) sin omega_d t),
+        the flexion peaks lie at t = (2i - 1) pi / omega_d, F1amp = A (1 + e^(-pi zeta /
+        sqrt(1 - zeta^2))) and RI = 1 + e^(-pi zeta / sqrt(1 - zeta^2)) (1.83 for zeta = 0.06).
+
+    Notes
+    -----
+    Processing: (1) the inputs are checked (:func:`check_trace`); (2) a non-uniformly sampled
+    trace is resampled by a cubic spline onto a uniform grid at its median interval; (3) if the
+    estimated white noise (:func:`estimate_noise_deg`) exceeds ``NOISE_THRESHOLD_DEG``, the trace
+    is smoothed by a zero-phase Savitzky-Golay filter (quintic, window ``SMOOTH_WINDOW_S`` = 0.25 s
+    converted to an odd number of samples at the sampling rate), which also gives the velocity;
+    otherwise the velocity is the central difference; (4) maxima and minima are found by
+    prominence and refined to sub-sample accuracy with a parabola through three samples.
+
+    Raises
+    ------
+    InputError
+        For too few samples, non-finite values, non-increasing times, mismatched lengths, a
+        non-finite ``rest_deg`` or a non-positive prominence; the error names the field.
+    """
+    t_in, y_in = check_trace(time_s, knee_deg)
+    prominence_min = _check_positive(min_peak_prominence_deg, "min_peak_prominence_deg")
+    rest_value = _check_angle(rest_deg, "rest_deg") if rest_deg is not None else None
+
+    t, y_raw = _uniform(t_in, y_in)
+    dt = float(t[1] - t[0])
+    n = t.shape[0]
+    noise = estimate_noise_deg(y_raw)
+    window = _savgol_window(dt, n) if noise > NOISE_THRESHOLD_DEG else 0
+    if window:
+        # scipy.signal costs ~0.8 s to import: only noisy (measured) traces need it
+        from scipy.signal import savgol_coeffs, savgol_filter
+
+        y = savgol_filter(y_raw, window, SMOOTH_POLYORDER, mode="interp")
+        vel = savgol_filter(y_raw, window, SMOOTH_POLYORDER, deriv=1, delta=dt, mode="interp")
+        gain = float(np.sqrt(np.sum(savgol_coeffs(window, SMOOTH_POLYORDER) ** 2)))
+        residual_noise = noise * gain
+    else:
+        y = y_raw
+        vel = np.gradient(y_raw, dt)
+        residual_noise = noise
+    prominence = max(prominence_min, PROMINENCE_NOISE_FACTOR * residual_noise)
+
+    t0 = float(t[0])
+    start = float(y[0])
+    if rest_value is None:
+        tail = t >= t[-1] - REST_FRACTION * (t[-1] - t0)
+        rest = float(np.mean(y_raw[tail]))
+    else:
+        rest = rest_value
+
+    ft, fv = _peaks(t, y, prominence, 1.0)
+    et, ev = _peaks(t, y, prominence, -1.0)
+    ft, et = ft - t0, et - t0
+
+    from_extension = start <= rest
+    if from_extension:
+        f1, f1_t = (float(fv[0]), float(ft[0])) if ft.size else (None, None)
+        e1, e1_t = _first_after(et, ev, f1_t) if f1_t is not None else (None, None)
+        swing_peak = f1
+    else:
+        e1, e1_t = (float(ev[0]), float(et[0])) if et.size else (None, None)
+        f1, f1_t = _first_after(ft, fv, e1_t) if e1_t is not None else (None, None)
+        swing_peak = e1
+
+    plateau = abs(start - rest)
+    f1amp = abs(swing_peak - start) if swing_peak is not None else None
+    ri = f1amp / plateau if (f1amp is not None and plateau > 0.0) else None
+
+    periods = tuple(float(x) for x in np.diff(ft))
+    ext_periods = tuple(float(x) for x in np.diff(et))
+    all_t = np.sort(np.concatenate([ft, et]))
+    half = tuple(float(x) for x in np.diff(all_t))
+    if periods or ext_periods:
+        td: float | None = float(np.median(periods + ext_periods))
+    elif half:
+        td = 2.0 * float(np.median(half))
+    else:
+        td = None
+
+    # The decay is read from the flexion peaks from F1 on (any maximum before F1 belongs to a
+    # release from a flexed start and comes before the first full swing).
+    decay = fv[ft >= f1_t] - rest if f1_t is not None else np.empty(0)
+    delta, pairs = _log_decrement(decay)
+    zeta = delta / math.sqrt(4.0 * math.pi**2 + delta**2) if delta is not None else None
+
+    fd = 1.0 / td if td else None
+    fn = fd / math.sqrt(1.0 - zeta**2) if (fd is not None and zeta is not None and zeta < 1) else None
+    return PendulumMetrics(
+        release_time_s=t0,
+        start_deg=start,
+        rest_deg=rest,
+        rest_given=rest_value is not None,
+        first_flexion_peak_deg=f1,
+        first_flexion_peak_time_s=f1_t,
+        first_extension_peak_deg=e1,
+        first_extension_peak_time_s=e1_t,
+        first_swing_amplitude_deg=f1amp,
+        plateau_deg=plateau,
+        relaxation_index=ri,
+        r2n=ri / NORMAL_RELAXATION_INDEX if ri is not None else None,
+        flexion_peak_times_s=tuple(float(x) for x in ft),
+        flexion_peaks_deg=tuple(float(x) for x in fv),
+        extension_peak_times_s=tuple(float(x) for x in et),
+        extension_peaks_deg=tuple(float(x) for x in ev),
+        periods_s=periods,
+        extension_periods_s=ext_periods,
+        half_periods_s=half,
+        damped_period_s=td,
+        damped_frequency_hz=fd,
+        damped_angular_frequency_rad_s=2.0 * math.pi * fd if fd is not None else None,
+        undamped_frequency_hz=fn,
+        number_of_oscillations=int(ft.size),
+        number_of_swings=int(ft.size + et.size),
+        oscillation_duration_s=float(all_t[-1]) if all_t.size else None,
+        peak_flexion_velocity_deg_s=float(np.max(vel)),
+        peak_extension_velocity_deg_s=float(np.min(vel)),
+        log_decrement=delta,
+        log_decrements=pairs,
+        damping_ratio=zeta,
+        smoothed=bool(window),
+        smoothing_window_s=window * dt if window else None,
+        noise_deg=noise,
+        peak_prominence_deg=prominence,
+        sample_rate_hz=1.0 / dt,
+    )
+
+
+# -- files ----------------------------------------------------------------------------------
+def read_trace(path: str | os.PathLike[str], angle_column: str | None = None
+               ) -> tuple[Array, Array]:
+    """Read a pendulum trace from a CSV file: (time_s, angle in deg).
+
+    The file has a header row with a ``time_s`` column and an angle column: ``angle_column`` if
+    given, else ``knee_deg`` if present, else the only other column. The angle column's name
+    must end in ``_deg`` or ``_rad`` (radians are converted to degrees). Blank lines and lines
+    starting with ``#`` are skipped; other columns are ignored. limbsim's own
+    ``trajectory.csv`` reads as is.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, a column is missing or ambiguous, a cell is not a number, or
+        the trace is invalid (see :func:`check_trace`); the field is ``<file>:<column>``.
+    """
+    p = Path(path)
+    try:
+        with p.open(newline="", encoding="utf-8") as fh:
+            lines = [(k, line) for k, line in enumerate(fh, start=1)
+                     if line.strip() and not line.lstrip().startswith("#")]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError("path", str(p), "a readable UTF-8 CSV file", str(exc)) from None
+    if not lines:
+        raise InputError(f"{p}", "an empty file", "a CSV file with a header row and data rows")
+    rows = list(csv.reader(line for _, line in lines))
+    header = [c.strip() for c in rows[0]]
+    if "time_s" not in header:
+        raise InputError(f"{p}:time_s", header, "a header with a 'time_s' column")
+    others = [c for c in header if c != "time_s"]
+    if angle_column is not None:
+        column = angle_column
+        if column not in header:
+            raise InputError(f"{p}:{column}", column, f"one of the columns {others}")
+    elif "knee_deg" in header:
+        column = "knee_deg"
+    elif len(others) == 1:
+        column = others[0]
+    else:
+        raise InputError(f"{p}:knee_deg", header,
+                         "a 'knee_deg' column, exactly one column besides 'time_s', or "
+                         "angle_column naming one", "pass angle_column=...")
+    if column.endswith("_rad"):
+        scale = 180.0 / math.pi
+    elif column.endswith("_deg"):
+        scale = 1.0
+    else:
+        raise InputError(f"{p}:{column}", column, "an angle column named *_deg or *_rad",
+                         "the unit must be in the column name")
+    it, ia = header.index("time_s"), header.index(column)
+    if len(rows) - 1 < MIN_SAMPLES:
+        raise InputError(f"{p}:time_s", f"{len(rows) - 1} data rows",
+                         f"at least {MIN_SAMPLES} data rows")
+    t = np.empty(len(rows) - 1)
+    a = np.empty(len(rows) - 1)
+    for r, (row, (line_no, _)) in enumerate(zip(rows[1:], lines[1:], strict=True)):
+        for out, idx, name in ((t, it, "time_s"), (a, ia, column)):
+            cell = row[idx].strip() if idx < len(row) else ""
+            try:
+                out[r] = float(cell)
+            except ValueError:
+                raise InputError(f"{p}:{name}", cell, f"a number (line {line_no})") from None
+    t, a = check_trace(t, a, time_field=f"{p}:time_s", angle_field=f"{p}:{column}")
+    return t, a * scale
+
+
+# -- model ----------------------------------------------------------------------------------
+def small_angle_period_s(chain: Chain) -> float:
+    """Small-angle period of a one-link chain swinging under gravity alone, s.
+
+    Linearising D qdd + m g d sin(theta) = 0 about the hanging position:
+
+        T = 2 pi sqrt(D / (m g d)),
+
+    with D = ``chain.A[0, 0]`` the inertia about the joint (kg m^2) and m g d =
+    ``hypot(chain.Gs[0], chain.Gk[0])`` (N m; Gk = 0 unless the COM lies off the segment axis,
+    which only tilts the equilibrium). Passive joint stiffness and damping are not included
+    (a stiffness k adds to m g d; damping lengthens the period by 1/sqrt(1 - zeta^2)).
+
+    For a 160 cm, 60 kg subject, literature.md section 3 gives 1.188 s for Winter's foot + leg
+    (D = 0.306 kg m^2, m g d = 8.56 N m) and 1.045 s for the course's shank with D = m L^2/3.
+    limbsim's ``course`` table keeps the course's D = m L^2/3 + m L^2/4 = 7/12 m L^2 (see
+    :class:`limbsim.model.anthropometry.CourseTable`), whose period is sqrt(7/4) = 1.32 times longer,
+    1.38 s.
+
+    Raises
+    ------
+    InputError
+        If the chain has more than one link or no gravity moment.
+    """
+    A = np.asarray(chain.A, dtype=np.float64)
+    if A.shape != (1, 1):
+        raise InputError("chain", getattr(chain, "kind", "?"), "a one-link chain (the seated knee)")
+    mgd = math.hypot(float(chain.Gs[0]), float(chain.Gk[0]))
+    if not mgd > 0.0:
+        raise InputError("chain.gravity_m_s2", getattr(chain, "gravity_m_s2", None),
+                         "a positive gravity (the period is infinite without one)")
+    return 2.0 * math.pi * math.sqrt(float(A[0, 0]) / mgd)

@@ -1,0 +1,1 @@
+"""The browser app: its JSON API, payloads and the plain HTML/JS page."""

@@ -1,0 +1,5 @@
+"""The ``limbsim`` command."""
+
+from limbsim.cli.main import main
+
+__all__ = ["main"]

@@ -1,0 +1,297 @@
+"""``limbsim export``: a model or a scenario as a MuJoCo (MJCF) or OpenSim (``.osim``) file.
+
+    limbsim export MODEL --height M --mass KG [--segments TABLE] [--gravity G] [--sex S]
+                   --format mjcf|osim --out FILE
+    limbsim export SCENARIO [--set KEY=VALUE ...] --format mjcf|osim --out FILE
+
+The first argument is a model kind if it is one of ``knee``, ``arm``, ``leg`` or
+``knee-spherical`` (then ``--height`` and ``--mass`` are required), and otherwise a built-in
+scenario name or a scenario TOML file (whose ``[subject]`` and ``[environment]`` give the subject
+and gravity; ``--set`` overrides its keys as for ``limbsim run``). ``--format`` may be left out
+when ``--out`` ends in ``.osim`` (OpenSim) or ``.xml``/``.mjcf`` (MuJoCo).
+
+What is carried along. The segments (masses, COMs, inertias), the joints (coordinates = clinical
+joint angles in rad), gravity and, for a scenario, each joint's passive moment and its initial
+state:
+
+- MuJoCo (:func:`limbsim.io.export.mjcf.chain_to_mjcf`, ``<compiler angle="radian"/>``): the
+  damping c as joint ``damping``; the elastic double exponential, which MJCF cannot express, as
+  a comment and a ``<numeric>`` field per joint to apply in an ``mjcb_passive`` callback
+  (:func:`limbsim.io.export.mjcf.mujoco_passive_callback`); ``<option timestep>`` = the scenario's
+  ``dt_s`` (1e-4 s for a bare model) with MuJoCo's RK4; a non-zero initial state as the keyframe
+  ``initial`` (``mujoco.mj_resetDataKeyframe(model, data, 0)``; a start at rest in the zero
+  posture needs none).
+- OpenSim (:func:`limbsim.io.export.osim.chain_to_osim`): pin joints and one
+  ``ExpressionBasedCoordinateForce`` per joint with the damping and the double exponential; the
+  initial state as the coordinates' default values and speeds.
+
+What is not. PD controllers (``[joints.<joint>.active]``), the stimulated muscle
+(``[muscle]``, ``[stimulation]``) and the coupled Riener & Edrich passive moments
+(``[coupled_passive]``) have no equivalent element in either format; they are listed in a comment
+at the top of the file and printed, and the file holds the passive model only.
+
+``knee-spherical`` is refused with an :class:`~limbsim.errors.InputError`: the course's two-angle
+knee is not a rigid body on a ball joint. Its azimuthal equation has the inertia m d^2 sin^2 theta
+of a point mass (no moment of inertia of the shank about its own axis or about the transverse
+axis for the azimuthal swing), while its polar equation has the rigid-body D = I + m d^2; no
+rigid body in MuJoCo or OpenSim has that mass matrix, so an export would silently be a different
+model. The seated ``knee`` (a planar pin joint) is exported instead.
+
+This module imports only the standard library at import time (the command line builds its parser
+from it); the models and writers are imported when a file is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from limbsim.errors import InputError
+
+#: Model kinds the first argument may name (the same as :data:`limbsim.model.chain.KINDS`).
+MODEL_KINDS = ("knee", "knee-spherical", "arm", "leg")
+
+#: Output formats, and the file suffixes from which ``--format`` is inferred.
+FORMATS = ("mjcf", "osim")
+_SUFFIX_FORMAT = {".osim": "osim", ".xml": "mjcf", ".mjcf": "mjcf"}
+
+#: MuJoCo time step of a bare model (a scenario uses its own ``simulation.dt_s``), s.
+DEFAULT_MJCF_TIMESTEP_S = 1e-4
+
+_SPHERICAL_HINT = ("the course's two-angle knee has a point-mass azimuthal inertia "
+                   "(m d^2 sin^2 theta) with a rigid-body polar inertia (I + m d^2); no rigid body on "
+                   "a ball joint has that mass matrix. Export the seated 'knee' model instead")
+
+
+@dataclass(frozen=True)
+class ExportReport:
+    """What :func:`export_file` wrote.
+
+    Attributes
+    ----------
+    path
+        The file written.
+    fmt
+        ``mjcf`` or ``osim``.
+    model
+        The model kind exported (``knee``, ``arm`` or ``leg``).
+    not_exported
+        One line per scenario element the format cannot express (PD control, muscle,
+        stimulation, coupled passive moments); empty for a bare model.
+    """
+
+    path: Path
+    fmt: str
+    model: str
+    not_exported: tuple[str, ...] = field(default_factory=tuple)
+
+
+def infer_format(fmt: str | None, out: str | Path) -> str:
+    """``fmt`` if given (checked), else the format implied by the suffix of ``out``."""
+    if fmt is not None:
+        if fmt not in FORMATS:
+            raise InputError("--format", fmt, " or ".join(FORMATS))
+        return fmt
+    suffix = Path(out).suffix.lower()
+    if suffix in _SUFFIX_FORMAT:
+        return _SUFFIX_FORMAT[suffix]
+    raise InputError("--format", None, "mjcf or osim",
+                     f"cannot tell from --out {str(out)!r}; give --format or end the file name in "
+                     ".osim (OpenSim) or .xml (MuJoCo)")
+
+
+def export_file(target: str, fmt: str | None, out: str | Path, *, height_m: float | None = None,
+                mass_kg: float | None = None, segments: str | None = None,
+                gravity_m_s2: float | None = None, sex: Literal["male", "female"] | None = None,
+                overrides: Sequence[str] = ()) -> ExportReport:
+    """Write the model or scenario ``target`` as a MuJoCo or OpenSim file (the Python API of
+    ``limbsim export``).
+
+    Parameters
+    ----------
+    target
+        A model kind (:data:`MODEL_KINDS`) or a built-in scenario name or TOML path.
+    fmt
+        ``"mjcf"``, ``"osim"`` or None (inferred from the suffix of ``out``).
+    out
+        The file to write; its directory is created if missing.
+    height_m, mass_kg, segments, gravity_m_s2, sex
+        The subject, for a model kind (height and mass required; table default ``winter``,
+        gravity 9.81 m/s^2). Not allowed with a scenario, whose ``[subject]`` gives them.
+    overrides
+        ``key=value`` scenario overrides (as ``limbsim run --set``); scenario only.
+
+    Returns
+    -------
+    ExportReport
+        The path, format, model kind and what was not exported.
+
+    Raises
+    ------
+    InputError
+        For ``knee-spherical`` (see the module docstring), a missing or misplaced subject
+        option, an unknown format, scenario or table, or any invalid scenario value.
+    """
+    fmt = infer_format(fmt, out)
+    if target in MODEL_KINDS:
+        chain, passive, q0, qd0, dt, notes = _from_model(
+            target, height_m, mass_kg, segments, gravity_m_s2, sex, overrides)
+    else:
+        given = {"--height": height_m, "--mass": mass_kg, "--segments": segments,
+                 "--gravity": gravity_m_s2, "--sex": sex}
+        for option, value in given.items():
+            if value is not None:
+                raise InputError(option, value, f"no {option} with a scenario",
+                                 "the scenario's [subject] and [environment] set it; use "
+                                 "--set (e.g. --set subject.height_m=1.8)")
+        chain, passive, q0, qd0, dt, notes = _from_scenario(target, overrides)
+
+    if fmt == "osim":
+        from limbsim.io.export.osim import chain_to_osim
+
+        text = chain_to_osim(chain, passive=passive, default_q_rad=q0, default_qd_rad_s=qd0)
+        text = _annotate(text, notes, declaration=True)
+    else:
+        from limbsim.io.export.mjcf import chain_to_mjcf
+
+        text = chain_to_mjcf(chain, passive=passive, timestep=dt, integrator="RK4")
+        text = _annotate(text, notes, declaration=False, keyframe=(q0, qd0))
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding="utf-8")
+    return ExportReport(path=path, fmt=fmt, model=chain.kind, not_exported=tuple(notes))
+
+
+def _from_model(kind: str, height_m: float | None, mass_kg: float | None, segments: str | None,
+                gravity_m_s2: float | None, sex: Literal["male", "female"] | None,
+                overrides: Sequence[str]
+                ) -> tuple[Any, None, list[float], list[float], float, list[str]]:
+    from limbsim.model.chain import STANDARD_GRAVITY, build_chain
+    from limbsim.model.subject import Subject
+
+    if kind == "knee-spherical":
+        raise InputError("MODEL", kind, "knee, arm or leg for export", _SPHERICAL_HINT)
+    if overrides:
+        raise InputError("--set", list(overrides), "no --set with a model kind",
+                         "--set overrides scenario keys; give --height, --mass, --segments and "
+                         "--gravity for a model")
+    for option, value, what in (("--height", height_m, "body height in m"),
+                                ("--mass", mass_kg, "body mass in kg")):
+        if value is None:
+            raise InputError(option, None, f"a {what}, required with a model kind",
+                             "e.g. --height 1.72 --mass 70")
+    assert height_m is not None and mass_kg is not None
+    subject = Subject(mass_kg=mass_kg, height_m=height_m, sex=sex or "unspecified")
+    chain = build_chain(kind, subject, segments or "winter",
+                        STANDARD_GRAVITY if gravity_m_s2 is None else gravity_m_s2)
+    zeros = [0.0] * chain.n
+    return chain, None, zeros, list(zeros), DEFAULT_MJCF_TIMESTEP_S, []
+
+
+def _from_scenario(target: str, overrides: Sequence[str]
+                   ) -> tuple[Any, Any, list[float], list[float], float, list[str]]:
+    from limbsim.model.chain import build_chain
+    from limbsim.model.scenario import load_scenario, resolved_passive
+
+    try:
+        sc = load_scenario(target, list(overrides))
+    except InputError as exc:
+        if exc.field != "scenario" or exc.value != target:
+            raise
+        raise InputError("MODEL_OR_SCENARIO", target,
+                         f"a model kind (knee, arm, leg) or {exc.allowed}",
+                         exc.hint) from None
+    if sc.model == "knee-spherical":
+        raise InputError("scenario.model", sc.model, "knee, arm or leg for export",
+                         _SPHERICAL_HINT)
+    chain = build_chain(sc.model, sc.to_subject(), sc.subject.segments,
+                        sc.environment.gravity_m_s2)
+    notes = []
+    for joint, table in sc.joints.items():
+        if table.active is not None:
+            notes.append(f"PD controller at {joint} ([joints.{joint}.active])")
+    if sc.coupled_model != "none":
+        notes.append(f"coupled passive moments {sc.coupled_model} ([coupled_passive])")
+    if sc.muscle is not None:
+        notes.append(f"stimulated muscle at {sc.muscle.joint} ([muscle])")
+    if sc.stimulation is not None:
+        notes.append(f"stimulation profile {sc.stimulation.profile} ([stimulation])")
+    return (chain, resolved_passive(sc), list(sc.initial_angles_rad),
+            list(sc.initial_velocities_rad_s), sc.simulation.dt_s, notes)
+
+
+def _annotate(text: str, notes: Sequence[str], *, declaration: bool,
+              keyframe: tuple[Sequence[float], Sequence[float]] | None = None) -> str:
+    """``text`` with a comment listing ``notes`` and, for MJCF, an ``initial`` keyframe."""
+    has_state = keyframe is not None and any(v != 0.0 for part in keyframe for v in part)
+    if not notes and not has_state:
+        return text
+    root = ET.fromstring(text, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
+    if notes:
+        root.insert(0, ET.Comment(" not exported (no equivalent element in this format): "
+                                  + "; ".join(notes) + ". The file holds the passive model. "))
+    if keyframe is not None and has_state:
+        q0, qd0 = keyframe
+        frames = ET.SubElement(root, "keyframe")
+        ET.SubElement(frames, "key", name="initial",
+                      qpos=" ".join(repr(float(v)) for v in q0),
+                      qvel=" ".join(repr(float(v)) for v in qd0))
+    ET.indent(root, space="  ")
+    body = ET.tostring(root, encoding="unicode") + "\n"
+    return ('<?xml version="1.0" encoding="UTF-8" ?>\n' + body) if declaration else body
+
+
+# --------------------------------------------------------------------------------------------
+# the command line
+# --------------------------------------------------------------------------------------------
+DESCRIPTION = ("Write a model (knee, arm, leg with --height and --mass) or a scenario (a "
+               "built-in name or a TOML file, with its passive joint moments and initial state) "
+               "as a MuJoCo MJCF or an OpenSim .osim file whose coordinates are limbsim's "
+               "clinical joint angles in rad. knee-spherical (the course's two-angle knee) "
+               "cannot be exported: it is not a rigid body on a joint.")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``limbsim export``."""
+    p.add_argument("target", metavar="MODEL_OR_SCENARIO",
+                   help="knee, arm or leg (then --height and --mass), or a built-in scenario "
+                        "name (see 'limbsim scenarios') or a scenario TOML file")
+    p.add_argument("--format", choices=FORMATS, default=None,
+                   help="mjcf (MuJoCo) or osim (OpenSim); default: from the --out suffix "
+                        "(.xml/.mjcf or .osim)")
+    p.add_argument("--out", required=True, metavar="FILE", help="the file to write")
+    p.add_argument("--height", type=float, default=None, metavar="M",
+                   help="body height in metres (model kinds only)")
+    p.add_argument("--mass", type=float, default=None, metavar="KG",
+                   help="body mass in kilograms (model kinds only)")
+    p.add_argument("--segments", default=None, metavar="TABLE",
+                   help="anthropometric table (model kinds only; default winter)")
+    p.add_argument("--gravity", type=float, default=None, metavar="G",
+                   help="gravitational acceleration in m/s^2 (model kinds only; default 9.81)")
+    p.add_argument("--sex", choices=("male", "female"), default=None,
+                   help="subject's sex for sex-specific tables (model kinds only)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. --set joints.knee.passive.c=2 "
+                        "(scenarios only; repeatable)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``limbsim export`` with parsed arguments; returns the exit code."""
+    for option, value in (("--height", args.height), ("--mass", args.mass),
+                          ("--gravity", args.gravity)):
+        if value is not None and not math.isfinite(value):
+            raise InputError(option, value, "a finite number")
+    report = export_file(args.target, args.format, args.out, height_m=args.height,
+                         mass_kg=args.mass, segments=args.segments, gravity_m_s2=args.gravity,
+                         sex=args.sex, overrides=args.overrides)
+    kind = "OpenSim model" if report.fmt == "osim" else "MuJoCo MJCF"
+    print(f"wrote {report.path} ({kind} of the {report.model} chain)")
+    for note in report.not_exported:
+        print(f"not exported (no equivalent in the {report.fmt} format): {note}", file=sys.stderr)
+    return 0

@@ -1,0 +1,308 @@
+"""Models: frozen data describing a limb, built from a subject and an anthropometric table.
+
+A :class:`Chain` is a planar chain of rigid segments hanging from a base joint:
+
+- ``arm``: shoulder -> upper arm -> elbow -> forearm -> wrist -> hand (base vertical, down);
+- ``leg``: hip -> thigh -> knee -> shank -> ankle -> foot (base vertical, down);
+- ``knee``: the seated knee, the thigh horizontal and fixed, one shank+foot segment.
+
+The state is spoken in clinical joint angles at the edges (flexion positive; ankle dorsiflexion
+positive; seated knee flexion 90 deg = shank hanging, 0 deg = shank horizontal) and integrated in
+absolute segment angles theta inside (see :mod:`limbsim.physics.dynamics`). The mapping is
+
+    q_i = sigma_i (theta_i - theta_{i-1}),   theta_0 = base_rad,
+
+so the joint-angle Jacobian J = dq/dtheta is constant and joint moments enter as Q = J^T tau.
+``sigma`` is +1 where flexion turns the distal segment counter-clockwise (towards anterior):
+shoulder, elbow, wrist, hip, ankle; and -1 for the knee, whose flexion turns the shank backwards.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from limbsim.errors import InputError
+from limbsim.model.anthropometry import Segment, segments
+from limbsim.model.subject import Subject
+from limbsim.physics import dynamics
+
+#: Standard gravity, m/s^2 (the arm course uses 9.81, the knee course 9.8: pass ``gravity_m_s2``).
+STANDARD_GRAVITY = 9.81
+
+#: Model kinds, as named on the command line.
+KINDS = ("knee", "knee-spherical", "arm", "leg")
+
+_LIMB_OF = {"arm": "arm", "leg": "leg", "knee": "knee", "knee-spherical": "knee"}
+_JOINTS = {"arm": ("shoulder", "elbow", "wrist"), "leg": ("hip", "knee", "ankle"), "knee": ("knee",)}
+_SIGMA = {"arm": (1.0, 1.0, 1.0), "leg": (1.0, -1.0, 1.0), "knee": (-1.0,)}
+_BASE = {"arm": 0.0, "leg": 0.0, "knee": math.pi / 2.0}
+
+Array = NDArray[np.float64]
+
+
+def _frozen(a: Array) -> Array:
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class Chain:
+    """A planar chain of segments with its closed-form dynamic constants (SI units).
+
+    Attributes
+    ----------
+    kind
+        ``arm``, ``leg`` or ``knee``.
+    table
+        Name of the anthropometric table the segments came from.
+    subject
+        The subject the segments were scaled to.
+    segments
+        Proximal to distal.
+    joints
+        Joint names, proximal to distal; joint i moves segment i.
+    gravity_m_s2
+        Gravitational acceleration.
+    sigma, base_rad
+        Joint-angle mapping q_i = sigma_i (theta_i - theta_{i-1}), theta_0 = base_rad.
+    A, B, Gs, Gk
+        Dynamic constants (see :mod:`limbsim.physics.dynamics`); A is the course's K matrix and Gs its G
+        vector. Derived from the segments in :func:`chain_constants`.
+    """
+
+    kind: str
+    table: str
+    subject: Subject
+    segments: tuple[Segment, ...]
+    joints: tuple[str, ...]
+    gravity_m_s2: float
+    sigma: Array
+    base_rad: float
+    A: Array = field(repr=False)
+    B: Array = field(repr=False)
+    Gs: Array = field(repr=False)
+    Gk: Array = field(repr=False)
+
+    @property
+    def n(self) -> int:
+        """Number of segments (= joints = degrees of freedom)."""
+        return len(self.segments)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the mechanical state in joint angles: angles then velocities, SI."""
+        return tuple(f"{j}_rad" for j in self.joints) + tuple(f"{j}_vel_rad_s" for j in self.joints)
+
+    # -- pure functions of the model and a state, in clinical joint angles -----------------
+    def segment_angles(self, q: Array) -> Array:
+        """Absolute segment angles theta (rad) for joint angles q (rad)."""
+        q = np.asarray(q, dtype=np.float64)
+        theta = np.empty(self.n)
+        dynamics.joint_to_segment(self.sigma, self.base_rad, q, theta)
+        return theta
+
+    def joint_angles(self, theta: Array) -> Array:
+        """Joint angles q (rad) for absolute segment angles theta (rad)."""
+        theta = np.asarray(theta, dtype=np.float64)
+        q = np.empty(self.n)
+        dynamics.segment_to_joint(self.sigma, self.base_rad, theta, q)
+        return q
+
+    def joint_jacobian(self) -> Array:
+        """J = dq/dtheta (constant); joint moments tau act as Q = J^T tau."""
+        J = np.zeros((self.n, self.n))
+        for i in range(self.n):
+            J[i, i] = self.sigma[i]
+            if i > 0:
+                J[i, i - 1] = -self.sigma[i]
+        return J
+
+    def mass_matrix(self, theta: Array) -> Array:
+        """M(theta), kg m^2, in segment angles."""
+        theta = np.asarray(theta, dtype=np.float64)
+        s, c, M = np.empty(self.n), np.empty(self.n), np.empty((self.n, self.n))
+        dynamics.sincos(theta, s, c)
+        dynamics.mass_matrix_sc(self.A, self.B, s, c, M)
+        return M
+
+    def bias(self, theta: Array, thetadot: Array) -> tuple[Array, Array]:
+        """(V, G): velocity-product and gravity terms, N m, in segment angles."""
+        theta = np.asarray(theta, dtype=np.float64)
+        thetadot = np.asarray(thetadot, dtype=np.float64)
+        s, c = np.empty(self.n), np.empty(self.n)
+        dynamics.sincos(theta, s, c)
+        G = np.empty(self.n)
+        dynamics.bias_sc(self.A, self.B, self.Gs, self.Gk, s, c, np.zeros(self.n), G)
+        VG = np.empty(self.n)
+        dynamics.bias_sc(self.A, self.B, self.Gs, self.Gk, s, c, thetadot, VG)
+        return VG - G, G
+
+    def accelerations(self, theta: Array, thetadot: Array, Q: Array) -> Array:
+        """thetaddot = M^-1 (Q - V - G), rad/s^2."""
+        V, G = self.bias(theta, thetadot)
+        out = np.empty(self.n)
+        if not dynamics.solve_spd(self.mass_matrix(theta), np.asarray(Q, float) - V - G, out):
+            raise InputError("state", list(theta), "a configuration with a positive definite M")
+        return out
+
+    def kinetic_energy(self, theta: Array, thetadot: Array) -> float:
+        """T, J."""
+        return float(dynamics.kinetic_energy(self.A, self.B, np.asarray(theta, float),
+                                             np.asarray(thetadot, float)))
+
+    def potential_energy(self, theta: Array) -> float:
+        """Gravitational V, J, zero with every COM at the base joint's height."""
+        return float(dynamics.potential_energy(self.Gs, self.Gk, np.asarray(theta, float)))
+
+    def com_positions(self, theta: Array) -> Array:
+        """COM positions (n, 2), m, x anterior and y up, origin at the base joint."""
+        theta = np.asarray(theta, dtype=np.float64)
+        out = np.empty((self.n, 2))
+        joint = np.zeros(2)
+        for i, seg in enumerate(self.segments):
+            u = np.array([math.sin(theta[i]), -math.cos(theta[i])])
+            nrm = np.array([math.cos(theta[i]), math.sin(theta[i])])
+            out[i] = joint + seg.com_m * u + seg.com_offset_m * nrm
+            joint = joint + seg.length_m * u
+        return out
+
+    def joint_positions(self, theta: Array) -> Array:
+        """Positions (n + 1, 2) of the base joint, the distal joints and the end point, m."""
+        theta = np.asarray(theta, dtype=np.float64)
+        pts = np.zeros((self.n + 1, 2))
+        for i, seg in enumerate(self.segments):
+            pts[i + 1] = pts[i] + seg.length_m * np.array([math.sin(theta[i]), -math.cos(theta[i])])
+        return pts
+
+
+def chain_constants(segs: tuple[Segment, ...], g: float) -> tuple[Array, Array, Array, Array]:
+    """The constants A, B, Gs, Gk of :mod:`limbsim.physics.dynamics` from segments.
+
+    With m_i, l_i, I_i, COM a_i along and b_i across segment i, and mu_i = sum_{k>i} m_k:
+
+        A_ii = I_i + m_i (a_i^2 + b_i^2) + mu_i l_i^2
+        A_ij = l_i (m_j a_j + mu_j l_j),  B_ij = l_i m_j b_j  (i < j),  B_ji = -B_ij
+        Gs_i = g (m_i a_i + mu_i l_i),    Gk_i = g m_i b_i
+
+    For the arm these are the course's K11..K33 and G1..G3.
+    """
+    n = len(segs)
+    m = np.array([s.mass_kg for s in segs])
+    l = np.array([s.length_m for s in segs])
+    a = np.array([s.com_m for s in segs])
+    b = np.array([s.com_offset_m for s in segs])
+    inertia = np.array([s.inertia_kg_m2 for s in segs])
+    mu = np.array([m[i + 1:].sum() for i in range(n)])
+    A = np.zeros((n, n))
+    B = np.zeros((n, n))
+    for i in range(n):
+        A[i, i] = inertia[i] + m[i] * (a[i] ** 2 + b[i] ** 2) + mu[i] * l[i] ** 2
+        for j in range(i + 1, n):
+            A[i, j] = A[j, i] = l[i] * (m[j] * a[j] + mu[j] * l[j])
+            B[i, j] = l[i] * m[j] * b[j]
+            B[j, i] = -B[i, j]
+    Gs = g * (m * a + mu * l)
+    Gk = g * m * b
+    return A, B, Gs, Gk
+
+
+def check_gravity(g: float) -> float:
+    """Gravity must be finite and between 0 (no gravity) and 30 m/s^2."""
+    try:
+        g = float(g)
+    except (TypeError, ValueError):
+        raise InputError("environment.gravity_m_s2", g, "0 to 30 m/s^2") from None
+    if not (math.isfinite(g) and 0.0 <= g <= 30.0):
+        raise InputError("environment.gravity_m_s2", g, "0 to 30 m/s^2")
+    return g
+
+
+def build_chain(kind: str, subject: Subject, table: str = "winter",
+                gravity_m_s2: float = STANDARD_GRAVITY) -> Chain:
+    """The ``arm``, ``leg`` or seated ``knee`` chain of ``subject`` from ``table``."""
+    if kind not in _JOINTS:
+        raise InputError("model", kind, "arm, leg, knee (knee-spherical: build_spherical_knee)")
+    g = check_gravity(gravity_m_s2)
+    segs = segments(table, kind, subject)
+    A, B, Gs, Gk = chain_constants(segs, g)
+    return Chain(kind=kind, table=table, subject=subject, segments=segs, joints=_JOINTS[kind],
+                 gravity_m_s2=g, sigma=_frozen(np.array(_SIGMA[kind])), base_rad=_BASE[kind],
+                 A=_frozen(A), B=_frozen(B), Gs=_frozen(Gs), Gk=_frozen(Gk))
+
+
+@dataclass(frozen=True)
+class SphericalKnee:
+    """The course's two-angle knee (``knee-spherical``): the shank as a spherical pendulum.
+
+    q = (theta, phi): theta the polar angle of the shank from the downward vertical, phi its
+    azimuth. As printed in knee-joint-matrix-form.txt (course numbers for ``course``):
+
+        M(q) = [[D, 0], [0, J sin^2 theta]],  C(q, qd) = [-J sin theta cos theta phid^2,
+                                                          2 J sin theta cos theta thd phid]
+        G(q) = [mgd sin theta, 0],  tau = [tau, 0]
+
+    with J = m d^2 (the COM at d from the knee; d = L/2 in the course) and D = I + m d^2 (the
+    table's I about the COM; the course's I = m L^2/3 makes D double count, see
+    :class:`limbsim.model.anthropometry.CourseTable`). The seed's printed phiddot = -2 thd phi cot(th)
+    is a misprint for phid. The M22 entry has no rotational inertia about the vertical axis, as in
+    the seed. At sin theta = 0, M is singular; see :func:`limbsim.physics.dynamics.spherical_knee_accel`.
+    """
+
+    table: str
+    subject: Subject
+    segment: Segment
+    gravity_m_s2: float
+    D: float
+    J: float
+    mgd: float
+
+    state_names = ("theta_rad", "phi_rad", "theta_vel_rad_s", "phi_vel_rad_s")
+
+    def mass_matrix(self, theta: float) -> Array:
+        return np.array([[self.D, 0.0], [0.0, self.J * math.sin(theta) ** 2]])
+
+    def accelerations(self, theta: float, thd: float, phid: float, tau: float = 0.0) -> Array:
+        thdd, phidd, ok = dynamics.spherical_knee_accel(self.D, self.J, self.mgd, theta, thd, phid, tau)
+        if not ok:
+            raise InputError("state", {"theta_rad": theta, "phi_vel_rad_s": phid},
+                             "sin(theta) != 0 when phi_vel_rad_s != 0 (the polar axis is singular)")
+        return np.array([thdd, phidd])
+
+    def kinetic_energy(self, theta: Any, thd: Any, phid: Any) -> Any:
+        """T = 1/2 D thd^2 + 1/2 J sin^2(theta) phid^2, J (floats or arrays)."""
+        return 0.5 * self.D * thd**2 + 0.5 * self.J * np.sin(theta) ** 2 * phid**2
+
+    def potential_energy(self, theta: Any) -> Any:
+        """m g d (1 - cos theta), J (zero hanging, as in the seed; floats or arrays)."""
+        return self.mgd * (1.0 - np.cos(theta))
+
+    def azimuthal_momentum(self, theta: Any, phid: Any) -> Any:
+        """p_phi = J sin^2(theta) phid, kg m^2/s: conserved (phi is cyclic)."""
+        return self.J * np.sin(theta) ** 2 * phid
+
+
+def build_spherical_knee(subject: Subject, table: str = "winter",
+                         gravity_m_s2: float = STANDARD_GRAVITY) -> SphericalKnee:
+    """The course's two-angle knee for ``subject`` (segment from ``table``'s knee)."""
+    g = check_gravity(gravity_m_s2)
+    (seg,) = segments(table, "knee", subject)
+    d2 = seg.com_m**2 + seg.com_offset_m**2
+    return SphericalKnee(table=table, subject=subject, segment=seg, gravity_m_s2=g,
+                         D=seg.inertia_kg_m2 + seg.mass_kg * d2, J=seg.mass_kg * d2,
+                         mgd=seg.mass_kg * g * math.sqrt(d2))
+
+
+def build_model(kind: str, subject: Subject, table: str = "winter",
+                gravity_m_s2: float = STANDARD_GRAVITY) -> Chain | SphericalKnee:
+    """Any model of :data:`KINDS` by name."""
+    if kind == "knee-spherical":
+        return build_spherical_knee(subject, table, gravity_m_s2)
+    if kind not in KINDS:
+        raise InputError("model", kind, ", ".join(KINDS))
+    return build_chain(kind, subject, table, gravity_m_s2)

@@ -1,0 +1,878 @@
+"""Scenarios: one validated description of a simulation, shared by the CLI, the API, the GUI and sweeps.
+
+A scenario is a TOML file (or a built-in name). Every table is a pydantic model with
+``extra="forbid"``, so a misspelt key is an error, and every value is range-checked. A mistake
+raises one :class:`~limbsim.errors.InputError` naming the dotted key (``joints.elbow.passive.k2``),
+the value and what is allowed. The keys of DESIGN.md ("Interfaces") are a user contract.
+
+Layout, with defaults (angles in degrees at the edges, SI inside the simulator)::
+
+    model = "knee"                  # arm | leg | knee | knee-spherical (required)
+    description = ""                # one line
+
+    [subject]
+    mass_kg = 70.0                  # required, 10 to 250 kg
+    height_m = 1.72                 # required, 0.5 to 2.5 m
+    segments = "winter"             # anthropometric table (limbsim.model.anthropometry.TABLES)
+    sex = "unspecified"             # male | female | unspecified (de Leva tables)
+
+    [environment]
+    gravity_m_s2 = 9.81             # 0 to 30 m/s^2
+
+    [initial]                       # <joint>_deg, <joint>_vel_deg_s for the model's joints
+    knee_deg = 0.0                  # -180 to 180 deg (seated knee model: -30 to 180 deg)
+    knee_vel_deg_s = 0.0            # |v| <= 5000 deg/s; missing joints start at 0
+
+    [joints.knee.passive]           # optional; no table = no passive moment at that joint
+    preset = "davy-audu-1987"       # a set of limbsim.model.passive_sets.PASSIVE_SETS, or omit it and
+    c = 1.0                         # give all of c k1 k2 k3 k4 phi1_deg phi2_deg; explicit keys
+    k1 = 10.5                       # override the preset's values
+    k2 = 11.8
+    k3 = 3.1
+    k4 = 5.9
+    phi1_deg = 5.73
+    phi2_deg = 110.0
+    exponent_unit = "rad"           # rad | deg (the course arm program's exponent in degrees)
+
+    [joints.knee.active]            # optional PD tracking of a sinusoid
+    kp = 30.0                       # N m/rad, required
+    kd = 3.0                        # N m s/rad
+    offset_deg = 20.0               # tau = kp (q_t - q) + kd (qd_t - qd),
+    amplitude_deg = 20.0            # q_t = offset + amplitude sin(2 pi f t + phase)
+    frequency_hz = 0.5
+    phase_deg = 0.0
+    torque_limit_n_m = 50.0         # optional; omitted = no limit (saturation is recorded)
+
+    [coupled_passive]               # optional
+    model = "none"                  # none | riener-edrich-1999 (leg and knee models)
+    hip_deg = 90.0                  # fixed angles for joints the model lacks
+    ankle_deg = 0.0                 # (seated knee: hip 90, ankle 0)
+
+    [simulation]
+    duration_s = 10.0
+    dt_s = 0.001                    # fixed step of rk4 / semi-implicit-euler; for the adaptive
+                                    # integrators the output sampling interval
+    integrator = "rk4"              # rk4 | semi-implicit-euler | DOP853 | Radau | LSODA
+    save_every = 1                  # keep every k-th step in the trajectory
+    rtol = 1e-9                     # adaptive integrators only
+    atol = 1e-11
+    settle = false                  # stop once every joint speed stays below
+    settle_velocity_deg_s = 0.5     # settle_velocity_deg_s for settle_time_s
+    settle_time_s = 0.5             # (the course program's StopIfSettled)
+    energy_check = true             # stop with an error if mechanical energy grows without a source
+
+Limits, and why: dt_s <= duration_s and at most :data:`MAX_STEPS` (50 million) steps, so that a
+typo (dt 1e-9) cannot hang a machine. The seated knee model's angle is restricted to -30 to
+180 deg because beyond 30 deg of hyperextension or a full turn of flexion there is no posture to
+simulate (the shank would pass through the thigh). Multi-joint models only check that angles are
+within one turn (-180 to 180 deg).
+
+Built-in scenarios (``src/limbsim/scenarios/<name>.toml``; each file's header says its source and
+choices):
+
+========================== ===== ======================================================================
+name                       model what
+========================== ===== ======================================================================
+arm-passive-normal         arm   course passive test, BitBtnPassiveClick parameters, joint 35/20/10 deg
+arm-passive-underdamped    arm   the same with the course's damping / 10 (energy nearly conserved)
+arm-passive-overdamped     arm   the same with the course's heavy damping (stiff: RK4 at dt 0.1 ms)
+arm-active-1, -2, -3       arm   course active Conditions 1-3, PD tracking of a 0.5 Hz reaching motion
+leg-passive                leg   passive swing from a raised thigh (hip 45 deg), course Table 1.1
+knee-pendulum              knee  pendulum test: passive knee (Davy & Audu 1987) released from extension
+knee-extension             knee  active FES knee extension: stimulated quadriceps (course muscle chain)
+knee-extension-course      knee  the course GUI's active test values (c 6, k 5/9.8/11/21.8) with fixed physics
+knee-hold                  knee  closed-loop FES: PID on the knee angle holds 30 deg
+knee-spherical-swing       knee-spherical  the course's two-angle knee swinging with an azimuthal rate
+========================== ===== ======================================================================
+
+Extending the schema. A new table is a new :class:`_Table` subclass and one field of
+:class:`Scenario` (``None`` by default when the table is optional); checks that involve several
+tables go into :meth:`Scenario._check_cross_fields`. Every numeric field declares its allowed
+range in words with :func:`_field`, which the error messages use.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from collections.abc import Iterable, Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal, get_args, get_origin
+
+import tomli_w
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic.fields import FieldInfo
+
+from limbsim.errors import InputError
+from limbsim.model import anthropometry
+from limbsim.model.passive_sets import COUPLED_PASSIVE_MODELS, PASSIVE_SETS, PassiveParams, sets_with_joint
+from limbsim.model.subject import Subject, check_height_m, check_mass_kg
+
+#: Joints of each scenario model, proximal to distal (as :func:`limbsim.model.chain.build_chain`).
+MODEL_JOINTS: dict[str, tuple[str, ...]] = {
+    "arm": ("shoulder", "elbow", "wrist"),
+    "leg": ("hip", "knee", "ankle"),
+    "knee": ("knee",),
+    "knee-spherical": ("theta", "phi"),
+}
+#: Integrators a scenario may name; the first two are fixed-step.
+INTEGRATORS: tuple[str, ...] = ("rk4", "semi-implicit-euler", "DOP853", "Radau", "LSODA")
+#: Largest number of steps (duration_s / dt_s) a scenario may ask for.
+MAX_STEPS = 50_000_000
+#: Largest initial joint speed, deg/s (about 14 turns per second).
+MAX_INITIAL_SPEED_DEG_S = 5000.0
+#: Allowed initial joint angle, deg: every model, and the seated knee model.
+ANGLE_RANGE_DEG = (-180.0, 180.0)
+KNEE_MODEL_ANGLE_RANGE_DEG = (-30.0, 180.0)
+
+ModelName = Literal["arm", "leg", "knee", "knee-spherical"]
+Integrator = Literal["rk4", "semi-implicit-euler", "DOP853", "Radau", "LSODA"]
+CoupledModel = Literal["none", "riener-edrich-1999"]
+
+_PASSIVE_KEYS = ("c", "k1", "k2", "k3", "k4", "phi1_deg", "phi2_deg")
+
+
+class _Missing:
+    """Stands for a required key that was not given, in error messages."""
+
+    def __repr__(self) -> str:
+        return "<missing>"
+
+
+_MISSING = _Missing()
+
+
+class _Invalid(ValueError):
+    """Raised inside validators; turned into an :class:`InputError` with the full dotted key.
+
+    ``key`` is relative to the table the validator belongs to (empty for a field validator).
+    """
+
+    def __init__(self, key: str, value: Any, allowed: str, hint: str | None = None) -> None:
+        self.key, self.value, self.allowed, self.hint = key, value, allowed, hint
+        super().__init__(f"{key} = {value!r}: allowed {allowed}")
+
+
+def _field(default: Any = ..., *, allowed: str, description: str, **constraints: Any) -> Any:
+    """A pydantic field whose allowed values are also stated in words (for error messages)."""
+    if "default_factory" in constraints:
+        return Field(description=description, json_schema_extra={"allowed": allowed}, **constraints)
+    return Field(default, description=description, json_schema_extra={"allowed": allowed},
+                 **constraints)
+
+
+def _finite(default: Any = ..., *, allowed: str, description: str, **constraints: Any) -> Any:
+    """A float field that rejects NaN and infinity."""
+    return _field(default, allowed=allowed, description=description, allow_inf_nan=False,
+                  **constraints)
+
+
+class _Table(BaseModel):
+    """Base of every scenario table: unknown keys are errors, values are immutable, no coercion."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class SubjectConfig(_Table):
+    """``[subject]``: the person (see :class:`limbsim.model.subject.Subject`)."""
+
+    mass_kg: float = _field(allowed="10 to 250 kg", description="Body mass (BW), kg.")
+    height_m: float = _field(allowed="0.5 to 2.5 m", description="Body height (BH), m.")
+    segments: str = _field("winter", allowed="a table of limbsim.model.anthropometry.TABLES",
+                           description="Anthropometric table name.")
+    sex: Literal["male", "female", "unspecified"] = _field(
+        "unspecified", allowed="male, female or unspecified",
+        description="Used by the sex-specific tables only.")
+
+    @field_validator("mass_kg")
+    @classmethod
+    def _mass(cls, v: float) -> float:
+        return check_mass_kg(v)
+
+    @field_validator("height_m")
+    @classmethod
+    def _height(cls, v: float) -> float:
+        return check_height_m(v)
+
+    @field_validator("segments")
+    @classmethod
+    def _segments(cls, v: str) -> str:
+        tables = tuple(anthropometry.TABLES)
+        if v not in tables:
+            raise _Invalid("", v, ", ".join(tables), _did_you_mean(v, tables))
+        return v
+
+
+class EnvironmentConfig(_Table):
+    """``[environment]``."""
+
+    gravity_m_s2: float = _finite(9.81, ge=0.0, le=30.0, allowed="0 to 30 m/s^2",
+                                  description="Gravitational acceleration, m/s^2.")
+
+
+class PassiveConfig(_Table):
+    """``[joints.<joint>.passive]``: a named preset, explicit values, or a preset with overrides.
+
+    Without a preset all of c k1 k2 k3 k4 phi1_deg phi2_deg are required; exponent_unit then
+    defaults to ``"rad"``. See :mod:`limbsim.model.passive_sets` for the form and the units.
+    """
+
+    preset: str | None = _field(None, allowed="a set of limbsim.model.passive_sets.PASSIVE_SETS",
+                                description="Name of a passive parameter set.")
+    c: float | None = _finite(None, ge=0.0, le=1e3, allowed="0 to 1000 N m s/rad",
+                              description="Damping.")
+    k1: float | None = _finite(None, ge=0.0, le=1e4, allowed="0 to 10000 N m",
+                               description="Lower-limit amplitude.")
+    k2: float | None = _finite(None, ge=0.0, le=1e3,
+                               allowed="0 to 1000 (1/rad, or 1/deg with exponent_unit deg)",
+                               description="Lower-limit exponential rate.")
+    k3: float | None = _finite(None, ge=0.0, le=1e4, allowed="0 to 10000 N m",
+                               description="Upper-limit amplitude.")
+    k4: float | None = _finite(None, ge=0.0, le=1e3,
+                               allowed="0 to 1000 (1/rad, or 1/deg with exponent_unit deg)",
+                               description="Upper-limit exponential rate.")
+    phi1_deg: float | None = _finite(None, allowed="a finite angle in deg, below phi2_deg",
+                                     description="Lower limit, deg.")
+    phi2_deg: float | None = _finite(None, allowed="a finite angle in deg, above phi1_deg",
+                                     description="Upper limit, deg.")
+    exponent_unit: Literal["rad", "deg"] | None = _field(
+        None, allowed="rad or deg", description="Unit of the angle in the exponents.")
+
+    @model_validator(mode="after")
+    def _complete(self) -> PassiveConfig:
+        if self.preset is None:
+            for key in _PASSIVE_KEYS:
+                if getattr(self, key) is None:
+                    info = type(self).model_fields[key]
+                    raise _Invalid(key, _MISSING, _allowed_of(info) or "a number",
+                                   "required when no preset is given; or set preset = one of "
+                                   + ", ".join(PASSIVE_SETS))
+        elif self.preset not in PASSIVE_SETS:
+            hint = _did_you_mean(self.preset, tuple(PASSIVE_SETS))
+            if self.preset in COUPLED_PASSIVE_MODELS:
+                hint = (f"{self.preset} couples hip, knee and ankle: set [coupled_passive] "
+                        f'model = "{self.preset}" instead')
+            raise _Invalid("preset", self.preset, ", ".join(PASSIVE_SETS), hint)
+        return self
+
+    def resolve(self, joint: str) -> PassiveParams:
+        """The preset's row for ``joint`` with the explicit values put over it."""
+        explicit = {k: getattr(self, k) for k in (*_PASSIVE_KEYS, "exponent_unit")
+                    if getattr(self, k) is not None}
+        if self.preset is None:
+            return PassiveParams(**explicit)
+        return dataclasses.replace(PASSIVE_SETS[self.preset][joint], **explicit)
+
+
+class ActiveConfig(_Table):
+    """``[joints.<joint>.active]``: PD tracking of a sinusoidal target.
+
+    tau = kp (q_t - q) + kd (qd_t - qd),  q_t = offset + amplitude sin(2 pi f t + phase),
+    qd_t its time derivative; saturated at +-torque_limit_n_m when one is given.
+    """
+
+    kp: float = _finite(ge=0.0, le=1e5, allowed="0 to 100000 N m/rad",
+                        description="Proportional gain, N m/rad.")
+    kd: float = _finite(0.0, ge=0.0, le=1e4, allowed="0 to 10000 N m s/rad",
+                        description="Derivative gain.")
+    offset_deg: float = _finite(0.0, ge=-180.0, le=180.0, allowed="-180 to 180 deg",
+                                description="Target offset, deg.")
+    amplitude_deg: float = _finite(0.0, ge=0.0, le=180.0, allowed="0 to 180 deg",
+                                   description="Target amplitude, deg.")
+    frequency_hz: float = _finite(0.0, ge=0.0, allowed=">= 0 Hz", description="Target frequency, Hz.")
+    phase_deg: float = _finite(0.0, ge=-360.0, le=360.0, allowed="-360 to 360 deg",
+                               description="Target phase at t = 0, deg.")
+    torque_limit_n_m: float | None = _finite(None, gt=0.0, allowed="> 0 N m (omit for no limit)",
+                                             description="Saturation of the PD torque, N m.")
+
+
+class JointConfig(_Table):
+    """``[joints.<joint>]``: the moments acting at one joint."""
+
+    passive: PassiveConfig | None = _field(None, allowed="a table", description="Passive moment.")
+    active: ActiveConfig | None = _field(None, allowed="a table", description="PD tracking torque.")
+
+
+class CoupledPassiveConfig(_Table):
+    """``[coupled_passive]``: a passive model coupling several joints (Riener & Edrich 1999).
+
+    It adds to any per-joint passive moment (R&E has no damping; a per-joint table may add one).
+    """
+
+    model: CoupledModel = _field("none", allowed=" or ".join(COUPLED_PASSIVE_MODELS),
+                                 description="Coupled passive model.")
+    hip_deg: float = _finite(90.0, ge=-180.0, le=180.0, allowed="-180 to 180 deg",
+                             description="Hip angle used when the model has no hip, deg.")
+    ankle_deg: float = _finite(0.0, ge=-180.0, le=180.0, allowed="-180 to 180 deg",
+                               description="Ankle angle used when the model has no ankle, deg.")
+
+
+class MuscleConfig(_Table):
+    """``[muscle]``: one Hill-type muscle driven by electrical stimulation (the seeds' quadriceps).
+
+    Keys and defaults are those of :class:`limbsim.physics.muscle.Muscle` (equations and references in
+    :mod:`limbsim.physics.muscle`). Omit the table for a passive run.
+    """
+
+    joint: str = _field("knee", allowed="a joint of the model", description="Joint spanned.")
+    direction: Literal[-1, 1] = _field(-1, allowed="-1 (extensor) or 1 (flexor)",
+                                       description="Sign of the muscle's joint moment.")
+    fmax_n: float = _finite(1800.0, gt=0.0, le=20000.0, allowed="0 < fmax_n <= 20000 N",
+                            description="Maximum isometric force, N (course 1800 N).")
+    optimal_fiber_length_m: float = _finite(0.087, gt=0.0, le=0.5, allowed="0 to 0.5 m",
+                                            description="Optimal fiber length l_opt, m.")
+    vmax_m_s: float | None = _finite(None, gt=0.0, le=20.0, allowed="0 to 20 m/s (default 10 l_opt/s)",
+                                     description="Maximum shortening velocity, m/s.")
+    optimal_angle_deg: float = _finite(60.0, ge=-30.0, le=180.0, allowed="-30 to 180 deg",
+                                       description="Joint angle where the fiber is at l_opt, deg.")
+    force_length: Literal["parabola", "gaussian", "geyer"] = _field(
+        "parabola", allowed="parabola, gaussian or geyer", description="Force-length curve.")
+    force_length_width: float | None = _finite(None, gt=0.0, le=5.0, allowed="0 to 5",
+                                               description="Width of the force-length curve.")
+    fv_curvature: float = _finite(2.5, gt=0.0, le=20.0, allowed="0 to 20",
+                                  description="K of the concentric hyperbola (course 2.5).")
+    fv_eccentric_max: float = _finite(1.5, ge=1.0, le=3.0, allowed="1 to 3",
+                                      description="Eccentric force asymptote N.")
+    moment_arm: Literal["constant", "geyer"] = _field("constant", allowed="constant or geyer",
+                                                      description="Moment-arm model.")
+    moment_arm_m: float | None = _finite(None, gt=0.0, le=0.2, allowed="0 to 0.2 m",
+                                         description="r0, m (0.04 constant, 0.06 geyer).")
+    phi_max_deg: float = _finite(165.0, ge=0.0, le=360.0, allowed="0 to 360 deg",
+                                 description="Geyer's inner angle of maximum moment arm, deg.")
+    rho: float | None = _finite(None, gt=0.0, le=1.0, allowed="0 < rho <= 1",
+                                description="Fiber/tendon length factor (1 constant, 0.7 geyer).")
+    recruitment: Literal["tanh", "linear"] = _field("tanh", allowed="tanh or linear",
+                                                    description="Recruitment curve.")
+    threshold: float = _finite(0.1, ge=0.0, lt=1.0, allowed="0 <= threshold < 1",
+                               description="Linear recruitment threshold (stimulus units).")
+    saturation: float = _finite(0.9, gt=0.0, le=1.0, allowed="threshold < saturation <= 1",
+                                description="Linear recruitment saturation (stimulus units).")
+    activation: Literal["course", "opensim"] = _field(
+        "course", allowed="course or opensim", description="Activation time-constant preset.")
+    t_rise_s: float | None = _finite(None, gt=0.0, le=2.0, allowed="0 to 2 s",
+                                     description="Activation time constant t_r, s.")
+    t_fall_s: float | None = _finite(None, gt=0.0, le=2.0, allowed="0 to 2 s",
+                                     description="Deactivation time constant t_f, s.")
+    parallel_elastic: bool = _field(False, allowed="true or false",
+                                    description="Add the passive parallel element.")
+    fatigue: bool = _field(False, allowed="true or false",
+                           description="Riener & Veltink (1998) fatigue.")
+    fitness_min: float = _finite(0.2, ge=0.0, lt=1.0, allowed="0 to 1", description="mu_min.")
+    t_fatigue_s: float = _finite(30.0, gt=0.0, allowed="> 0 s", description="T_fat, s.")
+    t_recovery_s: float = _finite(50.0, gt=0.0, allowed="> 0 s", description="T_rec, s.")
+
+    @model_validator(mode="after")
+    def _recruitment_range(self) -> MuscleConfig:
+        if self.recruitment == "linear" and not self.threshold < self.saturation:
+            raise _Invalid("saturation", self.saturation,
+                           f"greater than threshold = {self.threshold:g}")
+        return self
+
+    def build(self) -> Any:
+        """The :class:`limbsim.physics.muscle.Muscle` of this table."""
+        from limbsim.physics.muscle import Muscle
+
+        return Muscle(**self.model_dump())
+
+
+class StimulationConfig(_Table):
+    """``[stimulation]``: the normalized stimulus s(t) in 0..1 (see
+    :class:`limbsim.physics.muscle.Stimulation`).
+
+    ``profile``: none | step | ramp | trapezoid | csv | pid. ``csv_path`` names a CSV with
+    ``time_s`` and ``stimulus`` columns (a path relative to the working directory); ``pid`` drives
+    the joint to ``target_deg`` with gains kp (1/rad), ki (1/(rad s)), kd (s/rad).
+    """
+
+    profile: Literal["none", "step", "ramp", "trapezoid", "csv", "pid"] = _field(
+        "none", allowed="none, step, ramp, trapezoid, csv or pid", description="Stimulus profile.")
+    amplitude: float = _finite(1.0, ge=0.0, le=1.0, allowed="0 to 1", description="Stimulus level.")
+    onset_s: float = _finite(0.0, ge=0.0, allowed=">= 0 s", description="Start of stimulation, s.")
+    rise_s: float = _finite(0.0, ge=0.0, allowed=">= 0 s", description="Ramp-up time, s.")
+    plateau_s: float = _finite(0.0, ge=0.0, allowed=">= 0 s", description="Plateau time, s.")
+    fall_s: float = _finite(0.0, ge=0.0, allowed=">= 0 s", description="Ramp-down time, s.")
+    csv_path: str | None = _field(None, allowed="a CSV file with time_s and stimulus columns",
+                                  description="Stimulus time series.")
+    target_deg: float = _finite(30.0, ge=-30.0, le=180.0, allowed="-30 to 180 deg",
+                                description="PID target angle, deg.")
+    kp: float = _finite(0.0, ge=0.0, allowed=">= 0 per rad", description="PID proportional gain.")
+    ki: float = _finite(0.0, ge=0.0, allowed=">= 0 per rad s", description="PID integral gain.")
+    kd: float = _finite(0.0, ge=0.0, allowed=">= 0 s per rad", description="PID derivative gain.")
+
+    @model_validator(mode="after")
+    def _profile_needs(self) -> StimulationConfig:
+        if self.profile in ("ramp", "trapezoid") and self.rise_s <= 0.0:
+            raise _Invalid("rise_s", self.rise_s, f"> 0 s for the {self.profile} profile")
+        if self.profile == "trapezoid" and self.fall_s <= 0.0:
+            raise _Invalid("fall_s", self.fall_s, "> 0 s for the trapezoid profile")
+        if self.profile == "csv" and self.csv_path is None:
+            raise _Invalid("csv_path", _MISSING, "a CSV path for the csv profile")
+        if self.profile == "pid" and self.kp == 0.0 and self.ki == 0.0:
+            raise _Invalid("kp", self.kp, "> 0 (or ki > 0) for the pid profile")
+        return self
+
+    def build(self) -> Any:
+        """The :class:`limbsim.physics.muscle.Stimulation` of this table (reads the CSV series)."""
+        from limbsim.physics.muscle import Stimulation
+
+        times = values = None
+        if self.profile == "csv":
+            times, values = read_stimulus_csv(self.csv_path or "")
+        kw = self.model_dump(exclude={"profile", "csv_path"})
+        return Stimulation(self.profile, times_s=times, values=values, **kw)
+
+
+def read_stimulus_csv(path: str) -> tuple[Any, Any]:
+    """``time_s`` and ``stimulus`` columns of a CSV file, checked (increasing time, 0..1)."""
+    import numpy as np
+
+    field = "stimulation.csv_path"
+    try:
+        data = np.genfromtxt(path, delimiter=",", names=True)
+    except OSError as exc:
+        raise InputError(field, path, "a readable CSV file", str(exc)) from None
+    names = data.dtype.names or ()
+    if "time_s" not in names or "stimulus" not in names:
+        raise InputError(field, path, "a CSV with columns time_s and stimulus",
+                         f"its columns are {', '.join(names) or 'none'}")
+    t, s = np.atleast_1d(data["time_s"]), np.atleast_1d(data["stimulus"])
+    if t.size < 2 or not np.all(np.isfinite(t)) or not np.all(np.diff(t) > 0):
+        raise InputError(f"{path}: time_s", "not increasing", "at least 2 increasing finite times")
+    if not np.all(np.isfinite(s)) or s.min() < 0.0 or s.max() > 1.0:
+        raise InputError(f"{path}: stimulus", f"{s.min():g} to {s.max():g}", "values in 0..1")
+    return t, s
+
+
+class SimulationConfig(_Table):
+    """``[simulation]``: integration and stopping."""
+
+    duration_s: float = _finite(10.0, gt=0.0, allowed="> 0 s", description="Simulated time, s.")
+    dt_s: float = _finite(0.001, gt=0.0, allowed="0 < dt_s <= duration_s",
+                          description="Fixed step (rk4, semi-implicit-euler) or output interval, s.")
+    integrator: Integrator = _field("rk4", allowed=", ".join(INTEGRATORS), description="Integrator.")
+    save_every: int = _field(1, ge=1, allowed="an integer >= 1",
+                             description="Keep every k-th step in the trajectory.")
+    rtol: float = _finite(1e-9, gt=0.0, lt=1.0, allowed="0 < rtol < 1",
+                          description="Relative tolerance (adaptive integrators).")
+    atol: float = _finite(1e-11, gt=0.0, allowed="> 0", description="Absolute tolerance (adaptive).")
+    settle: bool = _field(False, allowed="true or false",
+                          description="Stop once the motion has died out.")
+    settle_velocity_deg_s: float = _finite(0.5, gt=0.0, allowed="> 0 deg/s",
+                                           description="Settled: every joint speed below this.")
+    settle_time_s: float = _finite(0.5, gt=0.0, allowed="> 0 s", description="...for this long, s.")
+    energy_check: bool = _field(True, allowed="true or false",
+                                description="Stop with an error if energy grows without a source.")
+
+    @model_validator(mode="after")
+    def _steps(self) -> SimulationConfig:
+        if self.dt_s > self.duration_s:
+            raise _Invalid("dt_s", self.dt_s, f"0 < dt_s <= duration_s = {self.duration_s:g} s")
+        steps = self.duration_s / self.dt_s
+        if steps > MAX_STEPS:
+            raise _Invalid(
+                "dt_s", self.dt_s, f"dt_s >= duration_s / {MAX_STEPS:,} = {self.duration_s / MAX_STEPS:g} s",
+                f"{self.duration_s:g} s / {self.dt_s:g} s is {steps:,.0f} steps; the limit is "
+                f"{MAX_STEPS:,}")
+        return self
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps of size dt_s in duration_s (the last one may be shorter)."""
+        return math.ceil(self.duration_s / self.dt_s - 1e-9)
+
+
+class Scenario(_Table):
+    """A validated scenario (frozen). Build one with :func:`load_scenario` or :func:`scenario_from_dict`.
+
+    ``initial`` always holds ``<joint>_deg`` and ``<joint>_vel_deg_s`` for every joint of the model,
+    in joint order (missing ones are filled with 0 when the scenario is validated).
+    """
+
+    model: ModelName = _field(allowed="arm, leg, knee or knee-spherical",
+                              description="Which limb model.")
+    description: str = _field("", allowed="a string", description="One line.")
+    subject: SubjectConfig = _field(allowed="a table", description="The person.")
+    environment: EnvironmentConfig = Field(default_factory=EnvironmentConfig)
+    initial: dict[str, float] = _field(
+        default_factory=dict, allowed="<joint>_deg and <joint>_vel_deg_s keys",
+        description="Initial joint angles (deg) and speeds (deg/s).")
+    joints: dict[str, JointConfig] = _field(default_factory=dict, allowed="tables named after joints",
+                                            description="Moments per joint.")
+    coupled_passive: CoupledPassiveConfig | None = _field(None, allowed="a table",
+                                                          description="Coupled passive model.")
+    muscle: MuscleConfig | None = _field(None, allowed="a table",
+                                         description="Stimulated Hill-type muscle.")
+    stimulation: StimulationConfig | None = _field(None, allowed="a table",
+                                                   description="Stimulus profile of the muscle.")
+    simulation: SimulationConfig = Field(default_factory=SimulationConfig)
+
+    # -- validation across tables ----------------------------------------------------------
+    @model_validator(mode="before")
+    @classmethod
+    def _check_joint_keys(cls, data: Any) -> Any:
+        """Name the offending key when ``[initial]`` or ``[joints]`` speaks of another model's joint."""
+        if not isinstance(data, Mapping) or data.get("model") not in MODEL_JOINTS:
+            return data
+        model = data["model"]
+        joints = MODEL_JOINTS[model]
+        which = f"joints of the {model} model: {', '.join(joints)}"
+        initial = data.get("initial", {})
+        if isinstance(initial, Mapping):
+            keys = [f"{j}_deg" for j in joints] + [f"{j}_vel_deg_s" for j in joints]
+            for key in initial:
+                if key not in keys:
+                    close = _did_you_mean(str(key), keys)
+                    raise _Invalid(f"initial.{key}", initial[key], "the keys " + ", ".join(keys),
+                                   which + (f"; {close}" if close else ""))
+            data = {**data, "initial": {k: initial.get(k, 0.0) for k in keys}}
+        joint_tables = data.get("joints", {})
+        if isinstance(joint_tables, Mapping):
+            for key in joint_tables:
+                if key not in joints:
+                    raise _Invalid(f"joints.{key}", joint_tables[key], which,
+                                   _did_you_mean(str(key), joints))
+        return data
+
+    @model_validator(mode="after")
+    def _check_cross_fields(self) -> Scenario:
+        lo, hi = KNEE_MODEL_ANGLE_RANGE_DEG if self.model == "knee" else ANGLE_RANGE_DEG
+        for joint in self.joint_names:
+            for key, allowed, ok in (
+                (f"{joint}_deg", f"{lo:g} to {hi:g} deg", lambda v: lo <= v <= hi),
+                (f"{joint}_vel_deg_s", f"-{MAX_INITIAL_SPEED_DEG_S:g} to {MAX_INITIAL_SPEED_DEG_S:g} deg/s",
+                 lambda v: abs(v) <= MAX_INITIAL_SPEED_DEG_S),
+            ):
+                value = self.initial[key]
+                if not math.isfinite(value):
+                    raise _Invalid(f"initial.{key}", value, allowed + " (a finite number)")
+                if not ok(value):
+                    raise _Invalid(f"initial.{key}", value, allowed)
+        for joint, table in self.joints.items():
+            if table.passive is None:
+                continue
+            where = f"joints.{joint}.passive"
+            preset = table.passive.preset
+            if preset is not None and joint not in PASSIVE_SETS[preset]:
+                raise _Invalid(f"{where}.preset", preset,
+                               f"a set with a {joint} row: " + ", ".join(sets_with_joint(joint)),
+                               f"{preset} has rows for {', '.join(PASSIVE_SETS[preset])}")
+            p = table.passive.resolve(joint)
+            if not p.phi1_deg < p.phi2_deg:
+                raise _Invalid(f"{where}.phi1_deg", p.phi1_deg,
+                               f"less than phi2_deg = {p.phi2_deg:g} deg (the lower limit must lie "
+                               "below the upper limit)")
+        if self.model == "knee-spherical":
+            # the course's two-angle knee: theta polar angle from the downward vertical, phi
+            # azimuth; only gravity acts (the seed gives it no joint moments)
+            given: tuple[tuple[object, str], ...] = (
+                (self.joints, "joints"), (self.muscle, "muscle"),
+                (self.coupled_passive, "coupled_passive"))
+            for extra, key in given:
+                if extra:
+                    raise _Invalid(key, "a table", "no joint moments for knee-spherical",
+                                   "the course's two-angle knee has gravity only")
+            if self.simulation.settle:
+                raise _Invalid("simulation.settle", True, "false for knee-spherical",
+                               "settle detection is for the chain models")
+            if not self.simulation.energy_check:
+                raise _Invalid("simulation.energy_check", False, "true for knee-spherical",
+                               "its energy columns are always written; there is no check to skip")
+            theta = self.initial["theta_deg"]
+            if self.initial["phi_vel_deg_s"] != 0.0 and not 0.0 < theta < 180.0:
+                raise _Invalid("initial.theta_deg", theta, "0 < theta_deg < 180 when "
+                               "phi_vel_deg_s != 0", "the polar axis is singular: a swing with "
+                               "azimuthal speed cannot start on it")
+        if self.muscle is not None and self.muscle.joint not in self.joint_names:
+            raise _Invalid("muscle.joint", self.muscle.joint,
+                           f"a joint of the {self.model} model: {', '.join(self.joint_names)}")
+        if self.stimulation is not None and self.muscle is None:
+            raise _Invalid("stimulation", "a table", "a [muscle] table to stimulate",
+                           "add [muscle] (defaults: the course's quadriceps) or remove [stimulation]")
+        coupled = self.coupled_model
+        if coupled != "none" and self.model not in ("leg", "knee"):
+            raise _Invalid("coupled_passive.model", coupled,
+                           "none for the arm model",
+                           f"{coupled} couples hip, knee and ankle: leg and knee models only")
+        return self
+
+    # -- conveniences for the simulator ----------------------------------------------------
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joints of the model, proximal to distal."""
+        return MODEL_JOINTS[self.model]
+
+    @property
+    def initial_angles_rad(self) -> tuple[float, ...]:
+        """Initial joint angles q0, rad, in joint order."""
+        return tuple(math.radians(self.initial[f"{j}_deg"]) for j in self.joint_names)
+
+    @property
+    def initial_velocities_rad_s(self) -> tuple[float, ...]:
+        """Initial joint speeds qd0, rad/s, in joint order."""
+        return tuple(math.radians(self.initial[f"{j}_vel_deg_s"]) for j in self.joint_names)
+
+    def initial_angles_deg(self) -> dict[str, float]:
+        """Initial joint angles, deg, by joint name (joint order)."""
+        return {j: self.initial[f"{j}_deg"] for j in self.joint_names}
+
+    def initial_velocities_deg_s(self) -> dict[str, float]:
+        """Initial joint speeds, deg/s, by joint name (joint order)."""
+        return {j: self.initial[f"{j}_vel_deg_s"] for j in self.joint_names}
+
+    @property
+    def coupled_model(self) -> str:
+        """The coupled passive model's name, ``"none"`` when there is no ``[coupled_passive]``."""
+        return "none" if self.coupled_passive is None else self.coupled_passive.model
+
+    def to_subject(self) -> Subject:
+        """The :class:`~limbsim.model.subject.Subject` of ``[subject]``."""
+        return Subject(mass_kg=self.subject.mass_kg, height_m=self.subject.height_m,
+                       sex=self.subject.sex)
+
+    def resolved_passive(self) -> dict[str, PassiveParams | None]:
+        """See :func:`resolved_passive`."""
+        return resolved_passive(self)
+
+    def active(self, joint: str) -> ActiveConfig | None:
+        """The PD controller of ``joint``, or None."""
+        table = self.joints.get(joint)
+        return None if table is None else table.active
+
+
+def resolved_passive(sc: Scenario) -> dict[str, PassiveParams | None]:
+    """Passive parameters of every joint of ``sc``, presets applied and explicit keys put over them.
+
+    Joints without a ``[joints.<joint>.passive]`` table map to None (no passive moment).
+    """
+    out: dict[str, PassiveParams | None] = {}
+    for joint in sc.joint_names:
+        table = sc.joints.get(joint)
+        out[joint] = None if table is None or table.passive is None else table.passive.resolve(joint)
+    return out
+
+
+# -- errors ---------------------------------------------------------------------------------
+def _did_you_mean(word: str, choices: Iterable[str]) -> str | None:
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f"did you mean {close[0]}?" if close else None
+
+
+def _allowed_of(info: FieldInfo | None) -> str | None:
+    extra = info.json_schema_extra if info is not None else None
+    if isinstance(extra, dict) and isinstance(extra.get("allowed"), str):
+        return str(extra["allowed"])
+    return None
+
+
+def _walk(loc: tuple[Any, ...]) -> tuple[type[BaseModel] | None, FieldInfo | None]:
+    """The table class at ``loc`` and the field ``loc`` ends on (None where loc leaves the schema)."""
+    cls: type[BaseModel] | None = Scenario
+    info: FieldInfo | None = None
+    i = 0
+    while i < len(loc):
+        if cls is None or not isinstance(loc[i], str) or loc[i] not in cls.model_fields:
+            return None, None
+        info = cls.model_fields[loc[i]]
+        ann: Any = info.annotation
+        if get_origin(ann) is not None and type(None) in get_args(ann):  # X | None
+            ann = next(a for a in get_args(ann) if a is not type(None))
+        if get_origin(ann) is dict:
+            ann = get_args(ann)[1]
+            if i + 1 < len(loc):
+                i += 1  # the dict key (a joint name)
+        cls = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
+        i += 1
+    return cls, info
+
+
+def _error_from(err: Mapping[str, Any]) -> InputError:
+    """One pydantic error as an :class:`InputError` with the dotted key."""
+    loc = tuple(err.get("loc", ()))
+    key = ".".join(str(p) for p in loc)
+    kind = err.get("type", "")
+    ctx = err.get("ctx") or {}
+    exc = ctx.get("error")
+    if isinstance(exc, _Invalid):
+        key = ".".join(p for p in (key, exc.key) if p)
+        return InputError(key, exc.value, exc.allowed, exc.hint)
+    if isinstance(exc, InputError):
+        return InputError(key or exc.field, exc.value, exc.allowed, exc.hint)
+    value = err.get("input")
+    if kind == "extra_forbidden":
+        parent, _ = _walk(loc[:-1])
+        names = tuple(parent.model_fields) if parent is not None else ()
+        hint = "unknown key" + (f"; {_did_you_mean(str(loc[-1]), names)}"
+                                if names and _did_you_mean(str(loc[-1]), names) else "")
+        return InputError(key, value, "the keys " + ", ".join(names) if names else "no such key", hint)
+    _, info = _walk(loc)
+    allowed = _allowed_of(info)
+    if kind == "missing":
+        return InputError(key, _MISSING, allowed or "a value", "this key is required")
+    if kind == "literal_error":
+        return InputError(key, value, allowed or f"one of {ctx.get('expected')}")
+    if kind == "finite_number":
+        return InputError(key, value, (allowed or "a number") + " (a finite number)")
+    if kind.endswith("_type") or kind.endswith("_parsing"):
+        return InputError(key, value, allowed or str(err.get("msg")), str(err.get("msg")))
+    return InputError(key, value, allowed or str(err.get("msg")))
+
+
+def _input_error(exc: ValidationError) -> InputError:
+    """The first error of ``exc`` as an :class:`InputError`; the keys of any others in its hint."""
+    errors = exc.errors()
+    first = _error_from(errors[0])
+    if len(errors) > 1:
+        others = ", ".join(".".join(str(p) for p in e.get("loc", ())) or "(scenario)"
+                           for e in errors[1:])
+        hint = (first.hint + "; " if first.hint else "") + f"also invalid: {others}"
+        return InputError(first.field, first.value, first.allowed, hint)
+    return first
+
+
+# -- building, loading, writing ---------------------------------------------------------------
+def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
+    """Validate a scenario given as nested mappings (parsed TOML or JSON); raise :class:`InputError`."""
+    if not isinstance(data, Mapping):
+        raise InputError("scenario", data, "a table of keys (model, subject, ...)")
+    try:
+        return Scenario.model_validate(dict(data))
+    except ValidationError as exc:
+        raise _input_error(exc) from None
+
+
+def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
+    """The scenario as plain nested dicts (absent optional keys left out); the inverse of
+    :func:`scenario_from_dict`, and what ``summary.json`` echoes."""
+    return sc.model_dump(mode="python", exclude_none=True)
+
+
+def scenario_to_toml(sc: Scenario) -> str:
+    """The scenario as TOML; ``load_scenario`` of it gives back an equal scenario."""
+    header = "# limbsim scenario, written by limbsim.model.scenario.scenario_to_toml\n"
+    return header + tomli_w.dumps(scenario_to_dict(sc))
+
+
+def _scenario_files() -> dict[str, Any]:
+    folder = resources.files("limbsim.model") / "scenarios"
+    return {entry.name[:-5]: entry for entry in folder.iterdir() if entry.name.endswith(".toml")}
+
+
+def builtin_toml(name: str) -> str:
+    """The TOML text of built-in scenario ``name`` (with its explanatory comments)."""
+    files = _scenario_files()
+    if name not in files:
+        raise InputError("scenario", name, "a built-in scenario: " + ", ".join(sorted(files)),
+                         _did_you_mean(name, files))
+    text: str = files[name].read_text(encoding="utf-8")
+    return text
+
+
+def builtin_scenarios() -> dict[str, str]:
+    """Built-in scenario names, sorted, each with its one-line description."""
+    out = {}
+    for name in sorted(_scenario_files()):
+        out[name] = str(tomllib.loads(builtin_toml(name)).get("description", ""))
+    return out
+
+
+def _parse_toml(text: str, source: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("scenario", source, "a valid TOML file", str(exc)) from None
+
+
+def _parse_override(item: str) -> dict[str, Any]:
+    """``"a.b.c=value"`` as the nested dict ``{"a": {"b": {"c": value}}}``.
+
+    The value is read as a TOML literal (number, boolean, string in quotes, array, nan, inf) and
+    otherwise taken as a bare string (``subject.segments=winter``).
+    """
+    key, sep, raw = item.partition("=")
+    key, raw = key.strip(), raw.strip()
+    if not sep or not key:
+        raise InputError("--set", item, "key=value, e.g. simulation.dt_s=0.0005")
+    try:
+        tomllib.loads(f"{key} = 0")
+    except tomllib.TOMLDecodeError:
+        raise InputError("--set", item, "a dotted key of letters, digits, _ and -, "
+                         "e.g. joints.knee.passive.c") from None
+    try:
+        return tomllib.loads(f"{key} = {raw}")
+    except tomllib.TOMLDecodeError:
+        return tomllib.loads(f"{key} = {tomli_w.dumps({'v': raw})[4:]}")
+
+
+def _merge(base: dict[str, Any], extra: Mapping[str, Any], path: str, item: str) -> None:
+    for k, v in extra.items():
+        here = f"{path}.{k}" if path else k
+        if isinstance(v, Mapping):
+            current = base.get(k)
+            if current is None:
+                current = base[k] = {}
+            elif not isinstance(current, dict):
+                raise InputError("--set", item, f"a key inside a table; {here} is a value, not a table")
+            _merge(current, v, here, item)
+        else:
+            if isinstance(base.get(k), dict):
+                raise InputError("--set", item, f"a value for a key; {here} is a table")
+            base[k] = v
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
+    """A deep copy of ``data`` with ``key=value`` overrides applied (tables created as needed)."""
+    out = _deep_copy(data)
+    for item in overrides:
+        _merge(out, _parse_override(item), "", item)
+    return out
+
+
+def _deep_copy(data: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: _deep_copy(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+
+
+def with_overrides(sc: Scenario, overrides: Iterable[str]) -> Scenario:
+    """``sc`` with ``key=value`` overrides applied and validated again (for sweeps)."""
+    return scenario_from_dict(apply_overrides(scenario_to_dict(sc), overrides))
+
+
+def load_scenario(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Scenario:
+    """Load a built-in scenario by name, or a TOML file, apply ``--set`` overrides, validate.
+
+    Parameters
+    ----------
+    name_or_path
+        A name of :func:`builtin_scenarios` or the path of a ``.toml`` file.
+    overrides
+        ``"dotted.key=value"`` strings, e.g. ``"simulation.dt_s=0.0005"``,
+        ``"joints.knee.passive.c=2"``, ``"subject.segments=winter"``.
+
+    Raises
+    ------
+    InputError
+        Unknown name, missing or malformed file, or any invalid key or value.
+    """
+    builtins = _scenario_files()
+    if isinstance(name_or_path, str) and name_or_path in builtins:
+        data = _parse_toml(builtin_toml(name_or_path), name_or_path)
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            looks_like_path = (isinstance(name_or_path, Path) or path.suffix == ".toml"
+                               or len(path.parts) > 1)
+            if looks_like_path:
+                raise InputError("scenario", str(name_or_path), "an existing .toml file",
+                                 "file not found")
+            raise InputError("scenario", str(name_or_path),
+                             "a built-in scenario (" + ", ".join(sorted(builtins))
+                             + ") or the path of a .toml file",
+                             _did_you_mean(str(name_or_path), builtins))
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError("scenario", str(path), "a readable UTF-8 TOML file", str(exc)) from None
+        data = _parse_toml(text, str(path))
+    return scenario_from_dict(apply_overrides(data, overrides))

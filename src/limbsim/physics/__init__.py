@@ -1,0 +1,3 @@
+"""The physics layer: compiled scalar terms, closed-form dynamics, the state layout and the generator
+of the right-hand side.
+"""

@@ -1,0 +1,1 @@
+"""The simulation layer: solvers, single runs, batches and their results."""

@@ -1,0 +1,237 @@
+"""Integrators behind one entry point, :func:`integrate`.
+
+Fixed step (compiled, the same kernels serve single runs and batches):
+
+- ``rk4``: the classical fourth-order Runge-Kutta method (the seed's section 1.5), order 4;
+- ``semi-implicit-euler``: v += a dt, then q += v dt (the course's arm program), order 1,
+  symplectic for conservative forces.
+
+Adaptive (scipy.integrate.solve_ivp calling the same compiled right-hand side): ``DOP853``
+(explicit, order 8), ``Radau`` (implicit, for stiff runs: steep exponential limits, muscles),
+``LSODA`` (switches automatically).
+
+Every method stops a diverging run instead of clamping: a non-finite state, a mass matrix that is
+no longer positive definite, or an energy account that grows by more than ``ENERGY_GROWTH_TOL``
+of the model's energy scale without a source. The states up to that point are kept.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from limbsim._jit import njit
+from limbsim.physics import codegen, dynamics
+from limbsim.physics import rhs as rhs_mod
+from limbsim.physics.rhs import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR, WS_QD
+
+FIXED_STEP = ("rk4", "semi-implicit-euler")
+ADAPTIVE = ("DOP853", "Radau", "LSODA")
+INTEGRATORS = FIXED_STEP + ADAPTIVE
+
+#: Order of accuracy of each fixed-step method (tests check the observed order against it).
+ORDER = {"rk4": 4, "semi-implicit-euler": 1}
+
+#: Allowed growth of the energy account, as a fraction of the model's energy scale (the sum of
+#: its gravity constants plus the initial kinetic and elastic energy), before a run is declared
+#: diverging. RK4 at 1 ms keeps the account to ~1e-9 of the scale; semi-implicit Euler
+#: oscillates by O(dt) without drift.
+ENERGY_GROWTH_TOL = 0.05
+#: Check the energy account every this many steps (it costs about one right-hand side).
+ENERGY_CHECK_EVERY = 16
+
+
+@dataclass(frozen=True)
+class Integration:
+    """Raw output of :func:`integrate`: saved times and states, status and statistics."""
+
+    t: np.ndarray
+    x: np.ndarray
+    status: int
+    message: str
+    nsteps: int
+    nfev: int
+    settle_time_s: float | None
+    wall_time_s: float
+
+
+#: The classical Runge-Kutta method as data: stage weights a (each stage uses the previous
+#: stage's slope only, so its Butcher matrix is the diagonal below it) and weights b. The stage
+#: times are t, t + dt/2, t + dt/2 and t_{k+1} (see limbsim.physics.kernels.step_rk4).
+RK4_A = np.array([0.0, 0.5, 0.5, 1.0])
+RK4_B = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
+
+
+_MESSAGES = {
+    OK: "completed",
+    SETTLED: "settled: every joint speed stayed below the threshold",
+    NONFINITE: "diverged: the state became non-finite",
+    ENERGY_GROWTH: "diverged: the energy account grew without a source",
+    SINGULAR: "stopped: the mass matrix is not positive definite",
+}
+
+
+def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, duration: float,
+              save_every: int = 1, t0: float = 0.0, settle_velocity: float | None = None,
+              settle_time: float = 0.5, energy_check: bool = True, rtol: float = 1e-9,
+              atol: float = 1e-11) -> Integration:
+    """Integrate the chain ``km`` from state ``x0`` (see :mod:`limbsim.physics.rhs`).
+
+    Parameters
+    ----------
+    solver
+        One of :data:`INTEGRATORS`.
+    dt, duration
+        Step (fixed-step methods) or output interval (adaptive, with ``save_every``), and the
+        length of the run, s.
+    save_every
+        Keep every k-th step; the last state reached is always kept.
+    settle_velocity, settle_time
+        If given, stop once every joint speed (rad/s) stayed below ``settle_velocity`` for
+        ``settle_time`` seconds; ``settle_time_s`` of the result is when that quiet window began.
+    energy_check
+        Stop when the energy account grows by more than :data:`ENERGY_GROWTH_TOL` of the scale.
+    rtol, atol
+        Tolerances of the adaptive methods.
+    """
+    nsteps = int(round(duration / dt))
+    ws = rhs_mod.workspace(km[2].shape[0])
+    tol = rhs_mod.energy_tolerance(km, np.ascontiguousarray(x0, float), ws,
+                                   ENERGY_GROWTH_TOL if energy_check else 0.0)
+    if solver in FIXED_STEP:
+        kernel = codegen.kernels_for(km, solver).integrate_fixed
+        out = np.empty((nsteps // save_every + 2, x0.shape[0]))
+        settle_steps = int(round(settle_time / dt)) if settle_velocity is not None else 0
+        stages = np.empty((6, x0.shape[0]))
+        if not kernel.signatures:  # compile it, or load it from the cache, outside the timing
+            kernel(km, np.array(x0, dtype=float), t0, dt, 0, save_every, 0.0, 0, tol, out, ws,
+                   stages)
+        start = time.perf_counter()
+        status, nsaved, k, settle_start = kernel(
+            km, np.array(x0, dtype=float), t0, dt, nsteps, save_every, settle_velocity or 0.0,
+            settle_steps, tol, out, ws, stages)
+        steps = np.arange(nsaved) * save_every
+        steps[-1] = min(steps[-1], k)
+        t = t0 + steps * dt
+        nfev = k * (4 if solver == "rk4" else 1)
+        settle = t0 + settle_start * dt if status == SETTLED else None
+        return Integration(t, out[:nsaved], int(status), _MESSAGES[int(status)], int(k),
+                           int(nfev), settle, time.perf_counter() - start)
+    if solver in ADAPTIVE:
+        rhs = codegen.kernels_for(km).rhs
+        return _integrate_adaptive(km, rhs, x0, solver, dt * save_every, duration, t0,
+                                   settle_velocity, settle_time, tol, rtol, atol,
+                                   time.perf_counter())
+    raise ValueError(f"unknown solver {solver!r}; choose one of {', '.join(INTEGRATORS)}")
+
+
+def _integrate_adaptive(km: tuple, rhs: Any, x0: np.ndarray, solver: str, dt_out: float,
+                        duration: float, t0: float, settle_velocity: float | None,
+                        settle_time: float, tol: float, rtol: float, atol: float,
+                        start: float) -> Integration:
+    """solve_ivp with the compiled right-hand side ``rhs``; divergence and settling found on
+    the output grid, the result truncated there."""
+    from scipy.integrate import solve_ivp
+
+    n = km[2].shape[0]
+    ws = rhs_mod.workspace(n)
+    singular = []
+
+    def f(t: float, x: np.ndarray) -> np.ndarray:
+        dx = np.empty_like(x)
+        if not rhs(t, np.ascontiguousarray(x), km, ws, dx):
+            singular.append(t)
+            dx[:] = np.nan
+        return dx
+
+    nout = int(round(duration / dt_out))
+    t_eval = t0 + np.arange(nout + 1) * dt_out
+    t_eval[-1] = min(t_eval[-1], t0 + duration)
+    sol = solve_ivp(f, (t0, t0 + duration), np.asarray(x0, float), method=solver, t_eval=t_eval,
+                    rtol=rtol, atol=atol)
+    t, x = sol.t, sol.y.T.copy()
+    status = OK if sol.status == 0 else NONFINITE
+    if singular:
+        status = SINGULAR
+    bad = ~np.all(np.isfinite(x), axis=1)
+    e = np.array([rhs_mod.energy_balance(km, row, ws) if np.all(np.isfinite(row)) else np.inf
+                  for row in x])
+    grown = e - e[0] > tol
+    cut = len(t)
+    if bad.any() or grown.any():
+        first = int(np.argmax(bad | grown))
+        status = NONFINITE if bad[first] else ENERGY_GROWTH
+        cut = max(first, 1)
+    settle = None
+    if settle_velocity is not None and cut > 1:
+        qd = np.array([np.abs(_joint_vel(km, row, n)) for row in x[:cut]])
+        still = np.all(qd < settle_velocity, axis=1)
+        need = max(int(round(settle_time / dt_out)), 1)
+        run = 0
+        for i, s in enumerate(still):
+            run = run + 1 if s else 0
+            if run >= need:
+                settle = float(t[i - run + 1]) if i - run + 1 >= 0 else float(t[0])
+                cut = i + 1
+                status = SETTLED
+                break
+    msg = _MESSAGES[status] if status != NONFINITE or bad.any() else f"{_MESSAGES[status]} ({sol.message})"
+    return Integration(t[:cut], x[:cut], status, msg, int(len(sol.t)), int(sol.nfev), settle,
+                       time.perf_counter() - start)
+
+
+def _joint_vel(km: tuple, x: np.ndarray, n: int) -> np.ndarray:
+    ws = rhs_mod.workspace(n)
+    rhs_mod.stored_energy(km, x, ws)  # fills the joint state rows
+    return ws[WS_QD].copy()
+
+
+@njit()
+def _spherical_rhs(D, J, mgd, x, dx):  # type: ignore[no-untyped-def]
+    """x = (theta, phi, thetadot, phidot); False on the singular polar axis (phidot != 0)."""
+    thdd, phidd, ok = dynamics.spherical_knee_accel(D, J, mgd, x[0], x[2], x[3], 0.0)
+    dx[0], dx[1], dx[2], dx[3] = x[2], x[3], thdd, phidd
+    return ok
+
+
+@njit()
+def integrate_spherical(D, J, mgd, x0, dt, nsteps, save_every, out):  # type: ignore[no-untyped-def]
+    """RK4 (the same tableau as :func:`limbsim.physics.kernels.step_rk4`) for the course's two-angle knee.
+
+    Returns (status, saved rows, steps taken); stops with SINGULAR where the azimuthal equation
+    has no finite acceleration, NONFINITE if the state is lost."""
+    x = x0.copy()
+    K = np.empty((4, 4))
+    xt = np.empty(4)
+    out[0, :] = x
+    nsaved = 1
+    k = 0
+    status = OK
+    while k < nsteps:
+        ok = True
+        for stage in range(4):
+            a = RK4_A[stage] * dt
+            for i in range(4):
+                xt[i] = x[i] + a * K[stage - 1, i] if stage > 0 else x[i]
+            ok &= _spherical_rhs(D, J, mgd, xt, K[stage])
+        if not ok:
+            status = SINGULAR
+            break
+        for i in range(4):
+            x[i] += dt * (RK4_B[0] * K[0, i] + RK4_B[1] * K[1, i] + RK4_B[2] * K[2, i]
+                          + RK4_B[3] * K[3, i])
+        if not (np.isfinite(x[0]) and np.isfinite(x[1]) and np.isfinite(x[2])
+                and np.isfinite(x[3])):
+            status = NONFINITE
+            break
+        k += 1
+        if k % save_every == 0:
+            out[nsaved, :] = x
+            nsaved += 1
+    if k % save_every != 0:
+        out[nsaved, :] = x
+        nsaved += 1
+    return status, nsaved, k
