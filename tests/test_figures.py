@@ -19,7 +19,8 @@ from limbsim.model.chain import build_chain
 from limbsim.model.subject import Subject
 from limbsim.physics.muscle import FL_KINDS, force_length, force_velocity
 from limbsim.sim.simulation import run
-from limbsim.views import animation, figures
+from limbsim.views import animation, draw, knee, saved
+from limbsim.views import pendulum as pendulum_figures
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts" / "figures"
 SHORT = ["simulation.duration_s=3", "simulation.dt_s=0.001", "simulation.save_every=10"]
@@ -66,10 +67,10 @@ def texts(ax):
 
 def test_knee_figure_has_the_seeds_ten_charts_with_the_run_data(runs):
     r = runs["knee-extension"]
-    figs = figures.figure_panels(r.columns, kind="knee")
+    figs = draw.figure_panels(r.columns, kind="knee")
     assert set(figs) == {"knee", "energy"}
     fig = figs["knee"]
-    assert [ax.get_gid() for ax in fig.axes] == list(figures.KNEE_PANELS)
+    assert [ax.get_gid() for ax in fig.axes] == list(knee.KNEE_PANELS)
     ylabels = {ax.get_gid(): ax.get_ylabel() for ax in fig.axes}
     assert ylabels["knee_angle"] == "Knee flexion (deg)"
     assert ylabels["knee_velocity"] == "Angular velocity (deg/s)"
@@ -101,7 +102,7 @@ def test_force_length_and_velocity_curves_are_the_models(runs):
     curves are recovered from the operating points."""
     r = runs["knee-extension"]
     m = r.scenario.muscle.build()
-    fig = figures.figure_panels(r.columns, kind="knee", muscle=m)["knee"]
+    fig = draw.figure_panels(r.columns, kind="knee", muscle=m)["knee"]
     (fl,) = [ln for ln in panel(fig, "force_length").get_lines()
              if ln.get_gid() == "force_length_curve"]
     x = np.asarray(fl.get_xdata())
@@ -114,21 +115,21 @@ def test_force_length_and_velocity_curves_are_the_models(runs):
     np.testing.assert_allclose(fv.get_ydata(), [force_velocity(s, m.vmax_m_s, m.fv_curvature,
                                                                m.fv_eccentric_max) for s in v],
                                atol=1e-15)
-    fit_l = figures.infer_force_length(r["fiber_length_norm"], r["force_length_factor"])
+    fit_l = knee.infer_force_length(r["fiber_length_norm"], r["force_length_factor"])
     assert fit_l is not None and fit_l.kind == "parabola"
     assert fit_l.width == pytest.approx(m.force_length_width, rel=1e-9)
-    fit_v = figures.infer_force_velocity(r["fiber_shortening_velocity_m_s"],
-                                         r["force_velocity_factor"])
+    fit_v = knee.infer_force_velocity(r["fiber_shortening_velocity_m_s"],
+                                      r["force_velocity_factor"])
     assert fit_v is not None
     assert (fit_v.vmax, fit_v.k) == pytest.approx((m.vmax_m_s, m.fv_curvature), rel=1e-7)
     assert fit_v.n_ecc == pytest.approx(m.fv_eccentric_max, rel=1e-6)
     # a gaussian curve is told apart from the parabola; points that fit no model give None
     l_norm = np.linspace(0.6, 1.3, 50)
     g = np.array([force_length(1, 0.45, v) for v in l_norm])
-    fit_g = figures.infer_force_length(l_norm, g)
+    fit_g = knee.infer_force_length(l_norm, g)
     assert fit_g is not None and fit_g.kind == "gaussian" and fit_g.width == pytest.approx(0.45)
-    assert figures.infer_force_length(l_norm, 0.5 + 0.1 * np.sin(7 * l_norm)) is None
-    fig2 = figures.figure_panels(r.columns, kind="knee")["knee"]
+    assert knee.infer_force_length(l_norm, 0.5 + 0.1 * np.sin(7 * l_norm)) is None
+    fig2 = draw.figure_panels(r.columns, kind="knee")["knee"]
     labels = [ln.get_label() for ln in panel(fig2, "force_length").get_lines()]
     assert any("parabola" in s and "fitted to the run" in s for s in labels)
 
@@ -136,11 +137,11 @@ def test_force_length_and_velocity_curves_are_the_models(runs):
 def test_passive_knee_keeps_flat_muscle_panels_marked_no_muscle(runs):
     r = runs["knee-pendulum"]
     assert "activation_a" not in r.columns
-    fig = figures.figure_panels(r.columns, kind="knee")["knee"]
-    assert [ax.get_gid() for ax in fig.axes] == list(figures.KNEE_PANELS)
+    fig = draw.figure_panels(r.columns, kind="knee")["knee"]
+    assert [ax.get_gid() for ax in fig.axes] == list(knee.KNEE_PANELS)
     for gid in ("muscle_torque", "fiber_length", "force_length", "force_velocity",
                 "length_velocity", "activation"):
-        assert figures.NO_MUSCLE in texts(panel(fig, gid)), gid
+        assert knee.NO_MUSCLE in texts(panel(fig, gid)), gid
     for gid in ("muscle_torque", "activation"):
         lines = panel(fig, gid).get_lines()
         assert lines and all(np.all(np.asarray(ln.get_ydata()) == 0.0) for ln in lines)
@@ -152,7 +153,7 @@ def test_passive_knee_keeps_flat_muscle_panels_marked_no_muscle(runs):
 @pytest.mark.parametrize("name", ["arm-active-1", "leg-passive"])
 def test_arm_and_leg_figures_plot_every_joint_and_term(runs, name):
     r = runs[name]
-    figs = figures.figure_panels(r.columns, kind=r.extra["model"]["kind"])
+    figs = draw.figure_panels(r.columns, kind=r.extra["model"]["kind"])
     assert set(figs) == {"joints", "torques", "energy"}
     joints = r.joints
     assert [ax.get_gid() for ax in figs["joints"].axes] == [
@@ -182,8 +183,8 @@ def test_arm_and_leg_figures_plot_every_joint_and_term(runs, name):
 
 def test_two_angle_knee_figure_and_animation(runs, tmp_path):
     r = runs["knee-spherical-swing"]
-    assert figures.infer_kind(r.columns) == "knee-spherical"
-    figs = figures.figure_panels(r.columns, kind="knee-spherical")
+    assert draw.infer_kind(r.columns) == "knee-spherical"
+    figs = draw.figure_panels(r.columns, kind="knee-spherical")
     assert set(figs) == {"spherical", "energy"}
     fig = figs["spherical"]
     assert [ax.get_gid() for ax in fig.axes] == ["theta", "phi", "theta_velocity",
@@ -224,7 +225,7 @@ def test_pendulum_figure_marks_the_metrics_and_tolerates_missing_keys(runs):
                        first_flexion_peak_time_s=0.5, first_extension_peak_deg=65.5,
                        flexion_peaks=[[0.5, 121.8], [1.6, 98.6]], extension_peaks=[[1.0, 65.5]],
                        periods_s=[1.1], relaxation_index=1.35, comment="not a number")
-    figs = figures.figure_panels(r.columns, kind="knee", pendulum=stand_in)
+    figs = draw.figure_panels(r.columns, kind="knee", pendulum=stand_in)
     assert set(figs) == {"knee", "energy", "pendulum"}
     fig = figs["pendulum"]
     ax = panel(fig, "pendulum")
@@ -241,15 +242,15 @@ def test_pendulum_figure_marks_the_metrics_and_tolerates_missing_keys(runs):
     (periods,) = panel(fig, "periods").get_lines()
     assert list(periods.get_ydata()) == [1.1] and panel(fig, "periods").get_ylabel() == "Period (s)"
     # nothing but the trace is known: still a figure, nothing marked
-    bare = figures.figure_panels({"time_s": r["time_s"], "knee_deg": r["knee_deg"]},
-                                 kind="pendulum", pendulum=StandIn())
+    bare = draw.figure_panels({"time_s": r["time_s"], "knee_deg": r["knee_deg"]},
+                              kind="pendulum", pendulum=StandIn())
     assert set(bare) == {"pendulum"}
-    trace = figures.pendulum_trace_figure(r["time_s"], r["knee_deg"], stand_in)
+    trace = pendulum_figures.pendulum_trace_figure(r["time_s"], r["knee_deg"], stand_in)
     assert [ln.get_gid() for ln in panel(trace, "pendulum").get_lines()] == [
         ln.get_gid() for ln in ax.get_lines()]
     assert [ln.get_gid() for ln in panel(bare["pendulum"], "pendulum").get_lines()] == ["knee_deg"]
     with pytest.raises(InputError, match="pendulum"):
-        figures.figure_panels(r.columns, kind="knee", pendulum=42)
+        draw.figure_panels(r.columns, kind="knee", pendulum=42)
 
 
 def test_pendulum_figure_with_the_analysis_metrics(runs):
@@ -257,7 +258,7 @@ def test_pendulum_figure_with_the_analysis_metrics(runs):
     r = runs["knee-pendulum"]
     metrics = analysis.pendulum_metrics(r.t, r["knee_deg"])
     d = metrics.to_dict()
-    fig = figures.figure_panels(r.columns, kind="knee", pendulum=metrics)["pendulum"]
+    fig = draw.figure_panels(r.columns, kind="knee", pendulum=metrics)["pendulum"]
     lines = {ln.get_gid(): ln for ln in panel(fig, "pendulum").get_lines()}
     np.testing.assert_allclose(lines["flexion_peaks"].get_xdata(),
                                np.asarray(d["flexion_peak_times_s"]) + d["release_time_s"])
@@ -269,7 +270,7 @@ def test_pendulum_figure_with_the_analysis_metrics(runs):
 
 def test_write_figures_formats_and_measured_pendulum_data(runs, tmp_path):
     r = runs["arm-passive-normal"]
-    files = figures.write_figures(r.columns, tmp_path / "arm", kind="arm", formats=("png", "svg"))
+    files = draw.write_figures(r.columns, tmp_path / "arm", kind="arm", formats=("png", "svg"))
     assert sorted(p.name for p in files) == sorted(
         f"{n}.{e}" for n in ("joints", "torques", "energy") for e in ("png", "svg"))
     assert all(p.stat().st_size > 1000 for p in files)
@@ -278,15 +279,15 @@ def test_write_figures_formats_and_measured_pendulum_data(runs, tmp_path):
     # measured data: a knee-angle trace only, as pendulum.png, and a PDF on request
     t = np.linspace(0.0, 6.0, 601)
     q = 90.0 - 90.0 * np.exp(-0.4 * t) * np.cos(2 * np.pi * t / 1.1)
-    files = figures.write_figures({"time_s": t, "knee_deg": q}, tmp_path / "measured",
-                                  kind="pendulum", formats=("pdf",),
-                                  pendulum={"start_deg": 0.0, "rest_deg": 90.0})
+    files = draw.write_figures({"time_s": t, "knee_deg": q}, tmp_path / "measured",
+                               kind="pendulum", formats=("pdf",),
+                               pendulum={"start_deg": 0.0, "rest_deg": 90.0})
     assert [p.name for p in files] == ["pendulum.pdf"]
     assert files[0].read_bytes().startswith(b"%PDF")
     with pytest.raises(InputError, match="formats"):
-        figures.write_figures(r.columns, tmp_path, kind="arm", formats=("jpeg",))
+        draw.write_figures(r.columns, tmp_path, kind="arm", formats=("jpeg",))
     with pytest.raises(InputError, match="kind"):
-        figures.write_figures(r.columns, tmp_path, kind="hand")
+        draw.write_figures(r.columns, tmp_path, kind="hand")
 
 
 def images_equal(a: Path, b: Path) -> bool:
@@ -299,9 +300,9 @@ def test_plot_saved_run_reproduces_the_figures(runs, tmp_path, name):
     pendulum = None
     if name == "knee-pendulum":
         pendulum = pytest.importorskip("limbsim.analysis.pendulum").pendulum_metrics(r.t, r["knee_deg"])
-    direct = figures.write_result_figures(r, tmp_path / "direct", pendulum=pendulum, dpi=50)
+    direct = draw.write_result_figures(r, tmp_path / "direct", pendulum=pendulum, dpi=50)
     r.write(tmp_path / "run")
-    replotted = figures.plot_saved_run(tmp_path / "run", dpi=50)
+    replotted = saved.plot_saved_run(tmp_path / "run", dpi=50)
     assert sorted(p.name for p in replotted) == sorted(p.name for p in direct)
     for a in direct:
         assert images_equal(a, tmp_path / "run" / a.name), a.name
@@ -309,18 +310,18 @@ def test_plot_saved_run_reproduces_the_figures(runs, tmp_path, name):
 
 def test_plot_saved_run_infers_the_kind_from_the_columns(runs, tmp_path):
     """Without summary.json the kind comes from the column names."""
-    assert [figures.infer_kind(runs[n].columns) for n in ("knee-extension", "arm-active-1",
+    assert [draw.infer_kind(runs[n].columns) for n in ("knee-extension", "arm-active-1",
                                                           "leg-passive")] == ["knee", "arm", "leg"]
     csv = runs["leg-passive"].write_csv(tmp_path / "leg.csv")
-    out = figures.plot_saved_run(csv, tmp_path / "leg", dpi=40)
+    out = saved.plot_saved_run(csv, tmp_path / "leg", dpi=40)
     assert {p.name for p in out} == {"joints.png", "torques.png", "energy.png"}
-    cols = figures.read_trajectory(csv)
+    cols = saved.read_trajectory(csv)
     assert list(cols) == list(runs["leg-passive"].columns)
     assert all(np.array_equal(cols[c], runs["leg-passive"][c]) for c in cols)
     with pytest.raises(InputError, match="trajectory.csv"):
-        figures.plot_saved_run(tmp_path / "nowhere")
+        saved.plot_saved_run(tmp_path / "nowhere")
     with pytest.raises(InputError, match="knee_deg"):
-        figures.infer_kind({"time_s": cols["time_s"]})
+        draw.infer_kind({"time_s": cols["time_s"]})
 
 
 @pytest.mark.parametrize("name", ["knee-extension", "arm-passive-normal", "leg-passive"])
@@ -420,8 +421,8 @@ def test_one_png_per_scenario_family_in_artifacts(runs):
         pendulum = (analysis.pendulum_metrics(r.t, r["knee_deg"]) if name == "knee-pendulum"
                     else None)
         muscle = r.scenario.muscle.build() if r.scenario.muscle is not None else None
-        figs = figures.figure_panels(r.columns, kind=r.extra["model"]["kind"], pendulum=pendulum,
-                                     muscle=muscle, title=r.scenario.description)
+        figs = draw.figure_panels(r.columns, kind=r.extra["model"]["kind"], pendulum=pendulum,
+                                  muscle=muscle, title=r.scenario.description)
         for fig_name in keep:
             path = ARTIFACTS / f"{name}-{fig_name}.png"
             figs[fig_name].savefig(path, dpi=90)

@@ -328,7 +328,7 @@ def _run_analyze(args: argparse.Namespace) -> int:
             elif not isinstance(value, list):
                 print(f"{key:32s} {value}")
     if args.figure:
-        from limbsim.views.figures import pendulum_trace_figure
+        from limbsim.views.pendulum import pendulum_trace_figure
 
         fig = pendulum_trace_figure(t, angle, metrics)
         fig.savefig(args.figure, dpi=120)
@@ -343,7 +343,7 @@ def _add_plot_arguments(p: argparse.ArgumentParser) -> None:
 
 def _run_plot(args: argparse.Namespace) -> int:
     """``limbsim plot``: re-draw a saved run's figures without simulating."""
-    from limbsim.views.figures import plot_saved_run
+    from limbsim.views.saved import plot_saved_run
 
     for f in plot_saved_run(args.path):
         print(f"wrote {f}")

@@ -63,7 +63,7 @@ def write_run(result: Result, out_dir: str | Path, *, figures: bool = True,
     image_formats = [f for f in formats if f not in ("csv", "sto")]
     model: dict[str, Any] = result.extra["model"]
     if figures and image_formats:
-        from limbsim.views.figures import write_result_figures
+        from limbsim.views.draw import write_result_figures
 
         # titled with the scenario and subject, the muscle's own curves: as `limbsim plot` draws
         written += write_result_figures(result, out_dir, formats=tuple(image_formats),
