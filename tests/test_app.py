@@ -1,4 +1,4 @@
-"""The browser app's JSON API (``limbsim.app.server``): every endpoint, every error path, and a load test.
+"""The browser app's JSON API (``limbsim.app.api``): every endpoint, every error path, and a load test.
 
 The endpoint tests use FastAPI's test client in-process. The last tests start the real server
 (``python -m limbsim gui``) in a subprocess on a free loopback port: the CLI and ``serve``, its
@@ -27,17 +27,12 @@ import httpx
 import numpy as np
 import pytest
 
-from limbsim.app import server as app_module
-from limbsim.app.server import (
-    DEFAULT_MAX_SAMPLES,
-    MAX_SAVED_SAMPLES,
-    MAX_STEPS,
-    create_app,
-    decode_series,
-    downsample_indices,
-    encode_series,
-    warm_up,
-)
+from limbsim import __version__
+from limbsim.app import server as server_module
+from limbsim.app.api import create_app
+from limbsim.app.budget import MAX_SAVED_SAMPLES, MAX_STEPS
+from limbsim.app.payloads import DEFAULT_MAX_SAMPLES, decode_series, downsample_indices, encode_series
+from limbsim.app.server import warm_up
 from limbsim.cli.main import main
 from limbsim.model.chain import build_chain
 from limbsim.model.scenario import builtin_scenarios, builtin_toml, load_scenario, scenario_to_dict
@@ -48,7 +43,7 @@ with warnings.catch_warnings():  # starlette's notice about httpx versions, not 
     warnings.simplefilter("ignore")
     from fastapi.testclient import TestClient
 
-WEB = Path(app_module.__file__).parent / "web"
+WEB = Path(server_module.__file__).parent / "web"
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +73,7 @@ def error(response: httpx.Response, status: int = 422) -> dict[str, Any]:
 # --------------------------------------------------------------------------------------------
 def test_health(client: TestClient) -> None:
     data = client.get("/api/health").json()
-    assert data == {"status": "ok", "version": app_module.__version__, "kernels_ready": True}
+    assert data == {"status": "ok", "version": __version__, "kernels_ready": True}
 
 
 def test_scenario_list_has_every_builtin_and_the_form_choices(client: TestClient) -> None:
@@ -454,7 +449,7 @@ def free_port() -> int:
 
 def test_gui_command_calls_serve(monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[tuple[Any, ...]] = []
-    monkeypatch.setattr(app_module, "serve", lambda *a, **k: calls.append((a, k)))
+    monkeypatch.setattr(server_module, "serve", lambda *a, **k: calls.append((a, k)))
     assert main(["gui", "--port", "8123", "--open"]) == 0
     assert main(["gui"]) == 0
     assert calls == [(("127.0.0.1", 8123), {"open_browser": True}),

@@ -38,7 +38,9 @@ from selenium.webdriver.chrome.service import Service  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 from selenium.webdriver.common.keys import Keys  # noqa: E402
 
-from limbsim.app.server import create_app, decode_series, warm_up  # noqa: E402
+from limbsim.app.api import create_app  # noqa: E402
+from limbsim.app.payloads import decode_series  # noqa: E402
+from limbsim.app.server import warm_up  # noqa: E402
 from limbsim.model.chain import build_chain  # noqa: E402
 from limbsim.model.subject import Subject  # noqa: E402
 

@@ -1,0 +1,197 @@
+"""The work behind the browser app's endpoints, as plain functions usable without HTTP: run a
+scenario and pack the ``/api/simulate`` answer (series, limb geometry, summary, timings), the
+model's matrix form, the trajectory CSV, the scenario form and the list of built-ins.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+import threading
+import time
+import tomllib
+from functools import lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from limbsim.app.budget import scenario_of, validate
+from limbsim.app.payloads import DEFAULT_MAX_SAMPLES, Encoding, downsample_indices, encode_series
+
+if TYPE_CHECKING:
+    from limbsim.model.chain import Chain, SphericalKnee
+    from limbsim.model.scenario import Scenario
+    from limbsim.sim.result import Result
+
+#: Set once a simulation has run in this process (the compiled kernels are loaded).
+KERNELS_READY = threading.Event()
+
+
+def build_model_of(sc: Scenario) -> Chain | SphericalKnee:
+    """The model (chain or two-angle knee) that :func:`limbsim.sim.simulation.run` builds for ``sc``."""
+    from limbsim.model.chain import build_model
+
+    return build_model(sc.model, sc.to_subject(), sc.subject.segments, sc.environment.gravity_m_s2)
+
+
+def segment_angles(chain: Chain, q_deg: np.ndarray) -> np.ndarray:
+    """Segment angles theta (samples, n), rad, from joint angles ``q_deg`` (samples, n), deg.
+
+    theta_i = theta_{i-1} + sigma_i q_i, theta_0 = base (sigma_i = +-1): the inverse of
+    q_i = sigma_i (theta_i - theta_{i-1}), as :meth:`limbsim.model.chain.Chain.segment_angles`.
+    """
+    q = np.radians(np.atleast_2d(q_deg))
+    theta: np.ndarray = chain.base_rad + np.cumsum(np.asarray(chain.sigma) * q, axis=1)
+    return theta
+
+
+def geometry(sc: Scenario, result: Result, idx: np.ndarray, encoding: Encoding) -> dict[str, Any]:
+    """What the page needs to draw the limb and M(q) at the sent samples ``idx``."""
+    from limbsim.model.chain import Chain
+
+    model = build_model_of(sc)
+    segs = (model.segment,) if not isinstance(model, Chain) else model.segments
+    seg_rows = [{"name": s.name, "length_m": s.length_m, "com_m": s.com_m,
+                 "com_offset_m": s.com_offset_m, "mass_kg": s.mass_kg} for s in segs]
+    if not isinstance(model, Chain):
+        return {"form": "spherical", "segments": seg_rows,
+                "mass_matrix": {"D": model.D, "J": model.J,
+                                "formula": "M(q) = [[D, 0], [0, J sin^2 theta]]"}}
+    q_deg = np.column_stack([result[f"{j}_deg"][idx] for j in model.joints])
+    theta = segment_angles(model, q_deg)
+    out: dict[str, Any] = {
+        "form": "chain",
+        "segments": seg_rows,
+        "base_rad": model.base_rad,
+        "sigma": [float(s) for s in model.sigma],
+        "segment_angles_rad": [encode_series(theta[:, i], encoding) for i in range(model.n)],
+        "mass_matrix": {"A": model.A.tolist(), "B": model.B.tolist(),
+                        "formula": "M_ii = A_ii; M_ij = M_ji = A_ij cos(theta_i - theta_j) + "
+                                   "B_ij sin(theta_i - theta_j) (i < j), theta = "
+                                   "segment_angles_rad"},
+    }
+    if model.kind in ("knee", "leg"):
+        out.update(_leg_drawing(sc, model))
+    return out
+
+
+def _leg_drawing(sc: Scenario, chain: Chain) -> dict[str, Any]:
+    """How to draw the foot (and, for the seated knee, the fixed thigh's length).
+
+    A foot segment's axis continues the shank (limbsim.model.anthropometry), so it is drawn as the
+    triangle ankle - heel - toe instead: ``foot`` gives the segment index, the ankle's distance
+    along that segment's axis from its proximal joint (0 for the leg's foot, the shank length for
+    the knee's shank+foot), and heel and toe as (along, across) from the ankle, m, ``across``
+    anterior positive when the limb hangs. The sole is FOOT_ANKLE_HEIGHT x BH below the ankle,
+    the heel FOOT_ANKLE_FROM_HEEL of the foot length behind it.
+    """
+    from limbsim.model.anthropometry import FOOT_ANKLE_FROM_HEEL, FOOT_ANKLE_HEIGHT, segments
+
+    thigh, _, foot = segments(sc.subject.segments, "leg", sc.to_subject())
+    sole = FOOT_ANKLE_HEIGHT * sc.subject.height_m
+    index = chain.n - 1
+    out: dict[str, Any] = {"foot": {
+        "segment": index,
+        "ankle_along_m": 0.0 if chain.kind == "leg" else chain.segments[index].length_m,
+        "heel": [sole, -FOOT_ANKLE_FROM_HEEL * foot.length_m],
+        "toe": [sole, (1.0 - FOOT_ANKLE_FROM_HEEL) * foot.length_m]}}
+    if chain.kind == "knee":
+        out["thigh_length_m"] = thigh.length_m
+    return out
+
+
+def simulate_payload(data: Any, max_samples: int = DEFAULT_MAX_SAMPLES,
+                     encoding: Encoding = "base64") -> dict[str, Any]:
+    """Validate ``data``, run it, and build the ``/api/simulate`` answer (a JSON-able dict).
+
+    Raises
+    ------
+    InputError
+        An invalid scenario or one over the budgets.
+    """
+    from limbsim.io.outputs import analyse
+    from limbsim.sim.simulation import run
+
+    t0 = time.perf_counter()
+    sc = validate(data)
+    t1 = time.perf_counter()
+    result = run(sc, raise_on_divergence=False)
+    t2 = time.perf_counter()
+    analyse(result)
+    t3 = time.perf_counter()
+    n = int(result.t.shape[0])
+    idx = downsample_indices(n, max_samples)
+    columns = {name: encode_series(values[idx], encoding) for name, values in result.columns.items()}
+    payload: dict[str, Any] = {
+        "status": result.status,
+        "ok": result.ok,
+        "message": result.message,
+        "model": sc.model,
+        "joints": list(result.joints),
+        "encoding": encoding,
+        "samples": {"sent": int(idx.shape[0]), "saved": n,
+                    "stride": int(idx[1] - idx[0]) if idx.shape[0] > 1 else 1,
+                    "max_samples": max_samples},
+        "columns": columns,
+        "geometry": geometry(sc, result, idx, encoding),
+        "summary": result.summary(),
+    }
+    t4 = time.perf_counter()
+    payload["timing_ms"] = {"validate": 1e3 * (t1 - t0), "simulate": 1e3 * (t2 - t1),
+                            "analyse": 1e3 * (t3 - t2), "pack": 1e3 * (t4 - t3),
+                            "total": 1e3 * (t4 - t0)}
+    KERNELS_READY.set()
+    return payload
+
+
+def model_payload(data: Any) -> dict[str, Any]:
+    """The ``/api/model`` answer: :func:`limbsim.analysis.matrix_form.to_dict` plus text and LaTeX."""
+    from limbsim.analysis import matrix_form
+    from limbsim.model.chain import Chain
+
+    model = build_model_of(scenario_of(data))
+    out = matrix_form.to_dict(model)
+    if isinstance(model, Chain):
+        out["mass_matrix"] = {"A": model.A.tolist(), "B": model.B.tolist()}
+    out["text"] = matrix_form.render_text(model)
+    out["latex"] = matrix_form.render_latex(model)
+    return out
+
+
+def csv_text(data: Any) -> str:
+    """The full-resolution trajectory CSV of the scenario ``data`` (as ``limbsim run`` writes it)."""
+    from limbsim.sim.simulation import run
+
+    result = run(validate(data), raise_on_divergence=False)
+    with tempfile.TemporaryDirectory(prefix="limbsim-csv-") as folder:
+        path = result.write_csv(Path(folder) / "trajectory.csv")
+        return path.read_text(encoding="utf-8")
+
+
+def form_dict(sc: Scenario) -> dict[str, Any]:
+    """``scenario_to_dict(sc)`` with each passive table's resolved values written out.
+
+    The preset name stays (explicit keys override a preset), so the result is a valid scenario
+    that runs exactly as ``sc`` and that a form can show value by value.
+    """
+    from limbsim.model.scenario import scenario_to_dict
+
+    out = scenario_to_dict(sc)
+    for joint, table in out.get("joints", {}).items():
+        passive = sc.joints[joint].passive
+        if passive is not None:
+            table["passive"] = {**table["passive"], **dataclasses.asdict(passive.resolve(joint))}
+    return out
+
+
+@lru_cache(maxsize=1)
+def scenario_index() -> tuple[dict[str, str], ...]:
+    """The built-in scenarios as (name, model, description) dicts, sorted by name."""
+    from limbsim.model.scenario import builtin_scenarios, builtin_toml
+
+    rows = []
+    for name, description in builtin_scenarios().items():
+        model = str(tomllib.loads(builtin_toml(name)).get("model", ""))
+        rows.append({"name": name, "model": model, "description": description})
+    return tuple(rows)

@@ -1,0 +1,297 @@
+"""The browser app's routes (``limbsim gui``): the FastAPI JSON API and the page that drives it.
+
+Start it with ``limbsim gui [--host 127.0.0.1] [--port 8050] [--open]`` (or
+:func:`limbsim.app.server.serve`). The app has no authentication: it binds to the loopback
+interface by default. The request and response shapes are in :mod:`limbsim.app.payloads`, the
+budgets in :mod:`limbsim.app.budget`, the work behind each endpoint in :mod:`limbsim.app.answers`.
+
+JSON API (the OpenAPI schema is at ``/openapi.json``, interactive docs at ``/docs``):
+
+==========================  ======================================================================
+``GET  /api/health``        ``{"status": "ok", "version", "kernels_ready"}``
+``GET  /api/scenarios``     the built-in scenarios (name, model, description) and the choices a
+                            form needs (models and their joints, segment tables, integrators,
+                            limits)
+``GET  /api/scenarios/{n}`` one built-in: ``scenario`` (as in its TOML), ``form`` (the same with
+                            every passive preset's values written out, for editing) and ``toml``
+``POST /api/simulate``      body: a scenario in the schema of the TOML files (as JSON). Returns
+                            status, message, the time series (downsampled, see below), the limb
+                            geometry with the segment angles and the mass-matrix constants, the
+                            run's summary and ``timing_ms`` (the server's compute time)
+``POST /api/model``         body: a scenario (only model, subject and environment matter).
+                            Returns segments, named constants, matrix form (as
+                            :func:`limbsim.analysis.matrix_form.to_dict`) plus its ``text`` and ``latex``
+``POST /api/csv``           body: a scenario. The full-resolution ``trajectory.csv`` of the run
+``POST /api/toml``          body: a scenario. The scenario as a TOML file (validated)
+==========================  ======================================================================
+
+Errors. Every invalid input is answered with status 422 (404 for an unknown built-in name) and
+``{"detail": {"field", "value", "allowed", "hint", "message"}}``: ``field`` is the dotted
+scenario key (``joints.knee.passive.c``, ``subject.height_m``) or ``body`` / ``query.<name>``
+for a malformed request. A request whose run would take more than
+:data:`~limbsim.app.budget.MAX_STEPS` steps (duration_s / dt_s), or keep more than
+:data:`~limbsim.app.budget.MAX_SAVED_SAMPLES` samples (steps / save_every), is refused the same
+way, naming ``simulation.dt_s`` or ``simulation.save_every``; ``limbsim run`` has no such budget.
+
+Downsampling. ``/api/simulate`` sends at most ``max_samples`` samples per series (query
+parameter, default :data:`~limbsim.app.payloads.DEFAULT_MAX_SAMPLES` = 2000): every
+``stride``-th saved sample, ``stride = ceil((saved - 1) / (max_samples - 1))``, with the first
+and the last sample always kept. The samples are real states of the run (no averaging), so the
+animation, the charts and M(q) all show the same instants; the page interpolates linearly
+between them. (A peak narrower than a stride, 6 ms for a 10 s run at dt 1 ms, can look a little
+lower than in the CSV.) The full-resolution data is ``POST /api/csv`` (the run is repeated; runs
+are deterministic).
+
+Encoding. With ``encoding=base64`` (the default, used by the page) every series is a base64
+string of little-endian float64 values (``new Float64Array(bytes.buffer)`` in JavaScript,
+``numpy.frombuffer(base64.b64decode(s), "<f8")`` in Python): this keeps the 5 s arm run at
+about 20 ms of server time, where formatting 60 000 numbers as JSON text would take longer than
+the simulation. ``encoding=json`` gives plain number lists (non-finite values as null).
+
+Mass matrix. For a chain the response's ``geometry`` holds the segment angles theta_i (rad, from
+the downward vertical, counter-clockwise anterior) of every sent sample and the constants A, B
+of :mod:`limbsim.physics.dynamics`; the page computes M(theta) = [A_ij cos(theta_i - theta_j) +
+B_ij sin(theta_i - theta_j)] (M_ii = A_ii) at the displayed time, so M is not sent per sample.
+The two-angle knee gets D and J (M = diag(D, J sin^2 theta)).
+
+The page (``limbsim/app/web/``: plain HTML, CSS and ES modules, no build step) is served at ``/``
+and ``/static/``; plotly.js comes from the installed ``plotly`` package at
+``/vendor/plotly.min.js``; nothing is loaded from the network.
+
+Concurrency. Simulations run in FastAPI's thread pool (the endpoints are synchronous functions),
+so the event loop keeps accepting and answering requests (``/api/health`` among them) while runs
+are computed. At most :data:`MAX_CONCURRENT_RUNS` requests compute at once (validation,
+simulation, packing, JSON encoding); the others wait on a semaphore, which holds neither Python's
+global interpreter lock nor memory: fifty queued requests then cost what a few cost, instead of
+fifty runs of up to :data:`~limbsim.app.budget.MAX_SAVED_SAMPLES` samples in memory and fifty
+threads competing for the lock with the event loop. ``timing_ms.queue`` is the wait for a turn.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+import time
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any
+
+from fastapi import Body, FastAPI, Query, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.utils import get_openapi
+from fastapi.responses import FileResponse, JSONResponse, Response
+from fastapi.staticfiles import StaticFiles
+
+from limbsim import __version__
+from limbsim.app.answers import (
+    KERNELS_READY,
+    csv_text,
+    form_dict,
+    model_payload,
+    scenario_index,
+    simulate_payload,
+)
+from limbsim.app.budget import MAX_SAVED_SAMPLES, MAX_STEPS, scenario_of
+from limbsim.app.payloads import (
+    DEFAULT_MAX_SAMPLES,
+    MAX_SAMPLES_LIMIT,
+    Encoding,
+    ErrorResponse,
+    Health,
+    ScenarioDetail,
+    ScenarioInfo,
+    ScenarioList,
+    SimulateResponse,
+    error_detail,
+    plain_value,
+)
+from limbsim.errors import InputError, LimbsimError
+
+#: Simulations computing at the same time (the rest of the thread pool waits for a turn).
+MAX_CONCURRENT_RUNS = max(1, min(4, os.cpu_count() or 1))
+
+_RUNS = threading.BoundedSemaphore(MAX_CONCURRENT_RUNS)
+
+#: A request body holding a scenario (its schema is put into the OpenAPI document by hand).
+ScenarioBody = Annotated[Any, Body()]
+
+_WEB = Path(str(resources.files("limbsim.app") / "web"))
+
+
+_ERRORS: dict[int | str, dict[str, Any]] = {422: {"model": ErrorResponse,
+                                                  "description": "Invalid input or over budget"}}
+
+
+#: The allowed values of the query parameters, in words (for error answers).
+_QUERY_ALLOWED = {"query.max_samples": f"an integer from 2 to {MAX_SAMPLES_LIMIT}",
+                  "query.encoding": "base64 or json"}
+
+
+def _error_response(exc: InputError, status: int = 422) -> JSONResponse:
+    return JSONResponse(status_code=status, content={"detail": error_detail(exc)})
+
+
+def _request_error(request: Request, exc: Exception) -> JSONResponse:
+    """A malformed request (not JSON, a bad query parameter) in the shape of every other error."""
+    errors = exc.errors() if isinstance(exc, RequestValidationError) else []
+    first: Mapping[str, Any] = errors[0] if errors else {}
+    loc = [str(p) for p in first.get("loc", ("body",))]
+    field = loc[0] if loc[0] == "body" else ".".join(loc)
+    message = str(first.get("msg", "invalid request"))
+    allowed = _QUERY_ALLOWED.get(field, "a JSON object: a scenario" if field == "body" else message)
+    value = first.get("input")
+    if field == "body" and isinstance(value, str | bytes):
+        value = None  # the raw body is not worth echoing
+    return _error_response(InputError(field, plain_value(value), allowed, message))
+
+
+def _input_error(request: Request, exc: Exception) -> JSONResponse:
+    if isinstance(exc, InputError):
+        return _error_response(exc)
+    return _error_response(InputError("scenario", None, "a scenario that can be simulated",
+                                      str(exc)))
+
+
+def _attachment(text: str, media_type: str, filename: str) -> Response:
+    return Response(content=text, media_type=media_type,
+                    headers={"Content-Disposition": f'attachment; filename="{filename}"'})
+
+
+def _plotly_js() -> Path:
+    """plotly.min.js of the installed ``plotly`` package."""
+    path = Path(str(resources.files("plotly") / "package_data" / "plotly.min.js"))
+    if not path.is_file():  # pragma: no cover - a broken plotly installation
+        raise FileNotFoundError(f"plotly.min.js not found at {path}")
+    return path
+
+
+def _install_openapi(app: FastAPI, scenario_bodies: tuple[str, ...]) -> None:
+    """Make the schema show the scenario schema as the request body of ``scenario_bodies``."""
+    from limbsim.model.scenario import Scenario
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema:
+            return app.openapi_schema
+        schema = get_openapi(title=app.title, version=app.version, description=app.description,
+                             routes=app.routes)
+        sc_schema = Scenario.model_json_schema(ref_template="#/components/schemas/{model}")
+        components = schema.setdefault("components", {}).setdefault("schemas", {})
+        components.update(sc_schema.pop("$defs", {}))
+        components["Scenario"] = sc_schema
+        example = {"model": "knee", "subject": {"mass_kg": 70.0, "height_m": 1.72},
+                   "initial": {"knee_deg": 0.0},
+                   "joints": {"knee": {"passive": {"preset": "davy-audu-1987", "c": 0.4}}},
+                   "simulation": {"duration_s": 10.0, "dt_s": 0.001}}
+        for path in scenario_bodies:
+            schema["paths"][path]["post"]["requestBody"] = {
+                "required": True,
+                "content": {"application/json": {
+                    "schema": {"$ref": "#/components/schemas/Scenario"}, "example": example}}}
+        app.openapi_schema = schema
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
+
+
+def create_app() -> FastAPI:
+    """The FastAPI application: the JSON API under ``/api``, the page at ``/``."""
+    from limbsim.model import anthropometry
+    from limbsim.model.scenario import INTEGRATORS, MODEL_JOINTS, builtin_toml, load_scenario
+
+    app = FastAPI(title="limbsim", version=__version__,
+                  description="Subject-specific limb models: edit a scenario, simulate it, "
+                              "look at the result. See limbsim.app.api for the contract.")
+    app.add_exception_handler(RequestValidationError, _request_error)
+    app.add_exception_handler(LimbsimError, _input_error)
+
+    @app.get("/api/health", response_model=Health, tags=["api"])
+    def health() -> Health:
+        """The server is up."""
+        return Health(status="ok", version=__version__, kernels_ready=KERNELS_READY.is_set())
+
+    @app.get("/api/scenarios", response_model=ScenarioList, tags=["api"])
+    def scenarios() -> ScenarioList:
+        """The built-in scenarios and the choices of the scenario form."""
+        return ScenarioList(
+            scenarios=[ScenarioInfo(**row) for row in scenario_index()],
+            models={k: list(v) for k, v in MODEL_JOINTS.items()},
+            segment_tables=list(anthropometry.TABLES),
+            integrators=list(INTEGRATORS),
+            limits={"max_steps": MAX_STEPS, "max_saved_samples": MAX_SAVED_SAMPLES,
+                    "default_max_samples": DEFAULT_MAX_SAMPLES, "max_samples": MAX_SAMPLES_LIMIT})
+
+    @app.get("/api/scenarios/{name}", response_model=ScenarioDetail, tags=["api"],
+             responses={404: {"model": ErrorResponse, "description": "No such built-in"}})
+    def scenario(name: str) -> ScenarioDetail | JSONResponse:
+        """One built-in scenario: as written, with its presets' values, and its TOML."""
+        from limbsim.model.scenario import scenario_to_dict
+
+        try:
+            toml = builtin_toml(name)
+        except InputError as exc:
+            return _error_response(exc, status=404)
+        sc = load_scenario(name)
+        return ScenarioDetail(name=name, model=sc.model, description=sc.description,
+                              scenario=scenario_to_dict(sc), form=form_dict(sc), toml=toml)
+
+    @app.post("/api/simulate", response_model=None, tags=["api"],
+              responses={200: {"model": SimulateResponse, "description": "The run"}, **_ERRORS})
+    def simulate(
+        body: ScenarioBody,
+        max_samples: Annotated[int, Query(ge=2, le=MAX_SAMPLES_LIMIT, description=(
+            "Largest number of samples per series."))] = DEFAULT_MAX_SAMPLES,
+        encoding: Annotated[Encoding, Query(description=(
+            "base64 (little-endian float64) or json (number lists)."))] = "base64",
+    ) -> Response:
+        """Run a scenario; the series are downsampled to ``max_samples`` (the CSV has all)."""
+        arrived = time.perf_counter()
+        with _RUNS:
+            queue = 1e3 * (time.perf_counter() - arrived)
+            payload = simulate_payload(body, max_samples, encoding)
+            payload["timing_ms"]["queue"] = queue
+            start = time.perf_counter()
+            content = json.dumps(payload, separators=(",", ":"), allow_nan=False)
+            serialize = 1e3 * (time.perf_counter() - start)
+        timing = payload["timing_ms"]
+        header = ", ".join(f"{k};dur={v:.2f}" for k, v in
+                           (*timing.items(), ("serialize", serialize)))
+        return Response(content=content, media_type="application/json",
+                        headers={"Server-Timing": header})
+
+    @app.post("/api/model", tags=["api"], responses=_ERRORS)
+    def model(body: ScenarioBody) -> dict[str, Any]:
+        """Segments, named constants and matrix form of the scenario's model."""
+        with _RUNS:
+            return model_payload(body)
+
+    @app.post("/api/csv", tags=["api"], response_class=Response, responses={
+        200: {"content": {"text/csv": {}}, "description": "trajectory.csv"}, **_ERRORS})
+    def csv(body: ScenarioBody) -> Response:
+        """The run's full-resolution trajectory CSV (as ``limbsim run`` writes it)."""
+        with _RUNS:
+            text = csv_text(body)
+        return _attachment(text, "text/csv", "trajectory.csv")
+
+    @app.post("/api/toml", tags=["api"], response_class=Response, responses={
+        200: {"content": {"application/toml": {}}, "description": "scenario.toml"}, **_ERRORS})
+    def toml(body: ScenarioBody) -> Response:
+        """The scenario as a TOML file, after validation (``limbsim run FILE`` reads it)."""
+        from limbsim.model.scenario import scenario_to_toml
+
+        return _attachment(scenario_to_toml(scenario_of(body)), "application/toml",
+                           "scenario.toml")
+
+    @app.get("/", include_in_schema=False)
+    def index() -> FileResponse:
+        return FileResponse(_WEB / "index.html", headers={"Cache-Control": "no-cache"})
+
+    @app.get("/vendor/plotly.min.js", include_in_schema=False)
+    def plotly_js() -> FileResponse:
+        return FileResponse(_plotly_js(), media_type="text/javascript",
+                            headers={"Cache-Control": "public, max-age=86400"})
+
+    app.mount("/static", StaticFiles(directory=_WEB), name="static")
+    _install_openapi(app, ("/api/simulate", "/api/model", "/api/csv", "/api/toml"))
+    return app
