@@ -77,15 +77,17 @@ def _arm() -> Any:
     return build_chain("arm", Subject(70.0, 1.72), "course", 9.81)
 
 
-def _kernel(chain: Any, passive: Any, active: Any = None, muscle: Any = None,
-            stimulation: Any = None) -> tuple:
-    from limbsim.sim.simulation import active_rows, coupled_rows, kernel_model, passive_rows
+def _kernel(chain: Any, passive: Any) -> tuple[Any, np.ndarray]:
+    """The kernel model of ``chain`` with ``passive`` moments, and its state at START_DEG."""
+    from limbsim.sim.simulation import kernel_model, state_layout
 
-    return kernel_model(chain, passive_rows(chain, passive), active_rows(chain, active),
-                        coupled_rows(chain), muscle, stimulation)
+    km = kernel_model(chain, joint_terms={"passive": passive})
+    x0 = state_layout(chain, km).initial(chain.sigma, chain.base_rad,
+                                         np.radians(list(START_DEG.values())), np.zeros(chain.n))
+    return km, x0
 
 
-def limbsim_run(km: tuple, x0: np.ndarray, duration: float, final_only: bool = False) -> float:
+def limbsim_run(km: Any, x0: np.ndarray, duration: float, final_only: bool = False) -> float:
     """Best wall time of the compiled integrator alone, s."""
     from limbsim.sim import solvers
 
@@ -135,12 +137,9 @@ def mujoco_rollout(model: Any, q0: np.ndarray, steps: int, nbatch: int, nthread:
 
 
 def bench_arm(report: dict[str, Any]) -> None:
-    from limbsim.sim.simulation import initial_state
-
     chain = _arm()
-    km = _kernel(chain, _damping())
+    km, x0 = _kernel(chain, _damping())
     q0 = np.radians(list(START_DEG.values()))
-    x0 = initial_state(chain, q0, np.zeros(3))
     steps = 10_000
     ls = limbsim_run(km, x0, 10.0)
     case: dict[str, Any] = {"limbsim_ns_per_step": ls / steps * 1e9,
@@ -202,12 +201,12 @@ def bench_opensim(chain: Any, q0: np.ndarray, q_limbsim: np.ndarray, steps: int
 
 class _SpringsAndPD:
     """MuJoCo passive callback for arm-active-1: limbsim's elastic moments (the export's own
-    callback) plus the PD tracking torque of :func:`limbsim.physics.forces.pd_torque` at
+    callback) plus the PD tracking torque of :func:`limbsim.physics.terms.pd.pd_torque` at
     ``data.time`` (MuJoCo's RK4 sets it to each stage's time)."""
 
-    def __init__(self, elastic: Any, D: np.ndarray) -> None:
+    def __init__(self, elastic: Any, pd: np.ndarray) -> None:
         self.elastic = elastic
-        self.kp, self.kd, self.offset, self.amp, self.omega, self.phase, self.limit = D.T
+        self.kp, self.kd, self.offset, self.amp, self.omega, self.phase, self.limit = pd.T
 
     def __call__(self, model: Any, data: Any) -> None:
         self.elastic(model, data)
@@ -234,7 +233,11 @@ def bench_arm_springs_pd(report: dict[str, Any]) -> None:
         passive = sc.resolved_passive()
         model = mujoco_model(b.chain, passive)
         q0 = np.radians([res[f"{j}_deg"][0] for j in b.chain.joints])
-        callback = _SpringsAndPD(mujoco_passive_callback(b.chain, passive), b.D)
+        from limbsim.physics.model import term_rows
+        from limbsim.physics.terms import by_name
+
+        pd = term_rows(by_name("active"), b.km.joints)
+        callback = _SpringsAndPD(mujoco_passive_callback(b.chain, passive), pd)
         with installed_passive_callback(callback):
             wall, q_mj = mujoco_loop(model, q0, 10_000)
     except ImportError:

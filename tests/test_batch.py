@@ -8,10 +8,10 @@ import pytest
 import limbsim
 from limbsim.model.chain import build_chain
 from limbsim.model.subject import Subject
-from limbsim.physics.rhs import Structure
+from limbsim.physics.model import Structure, joint_column
 from limbsim.sim import solvers
 from limbsim.sim.batch import Batch
-from limbsim.sim.simulation import _STATUS, initial_state
+from limbsim.sim.simulation import _STATUS
 
 FAMILIES = ["arm-active-1", "arm-passive-normal", "leg-passive", "knee-pendulum", "knee-extension"]
 
@@ -48,7 +48,8 @@ def test_lanes_that_stop_early_are_the_single_runs_exactly():
     for v in (3, 66):
         q0 = np.radians([b.scenario_initial[0].get(j, 0.0) for j in b.chain.joints])
         qd0 = np.radians([vel[v] if j == "elbow" else 0.0 for j in b.chain.joints])
-        single = solvers.integrate(b.km, initial_state(b.chain, q0, qd0), dt=1e-3,
+        x0 = b.layout.initial(b.chain.sigma, b.chain.base_rad, q0, qd0)
+        single = solvers.integrate(b.km, x0, dt=1e-3,
                                    duration=1.0, save_every=10)
         assert res.status[v] == _STATUS[single.status]
         assert res.steps[v] == single.nsteps
@@ -63,8 +64,8 @@ def test_a_pd_target_beyond_the_bounded_sine_is_rerun_as_the_single_run():
     its reduction limit; such a lane (here a phase of 2e5 rad) is rerun by the single-run
     kernel (libm's sine there) and completes with exactly the single run's states."""
     b = Batch.from_scenario("arm-active-1")
-    assert Structure.of(b.km).lanes and any(Structure.of(b.km).pd)
-    phase = np.full(64, b.D[0, 5])
+    assert Structure.of(b.km).lanes and any(Structure.of(b.km)["active"])
+    phase = np.full(64, b.km.joints[0, joint_column("active", "phase")])
     phase[5] = 2.0e5
     kw = {"duration": 0.5, "keep": "every", "save_every": 10}
     res = b.run(64, active={("shoulder", "phase"): phase}, **kw)

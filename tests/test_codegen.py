@@ -1,6 +1,6 @@
 """The generated, unrolled right-hand sides against the chain's own loop-and-array mechanics.
 
-limbsim.physics.rhs.rhs_source writes M, V + G and the L D L^T solve out for each structure; here its
+limbsim.physics.generator.rhs_source writes M, V + G and the L D L^T solve out for each structure; here its
 accelerations are checked against :meth:`limbsim.model.chain.Chain.accelerations` (closed-form loops
 and :func:`limbsim.physics.dynamics.solve_spd`) at random states, with every joint moment of the
 structure acting, and the three generated variants (with and without signals, and a batch's
@@ -14,18 +14,17 @@ import json
 import os
 import subprocess
 import sys
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from limbsim.model.chain import build_chain
+from limbsim.model.muscles import Muscle, Stimulation
 from limbsim.model.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
 from limbsim.model.subject import Subject
-from limbsim.physics import codegen
-from limbsim.physics.muscle import Muscle, Stimulation
-from limbsim.physics.rhs import WS_ACTIVE, WS_COUPLED, WS_DAMPING, WS_ELASTIC, WS_MUSCLE, Structure, workspace
-from limbsim.sim.simulation import active_rows, coupled_rows, initial_state, kernel_model, passive_rows
+from limbsim.physics import codegen, generator
+from limbsim.physics.model import KernelModel, StateLayout, Structure
+from limbsim.sim.simulation import kernel_model
 
 PD = {"kp": 40.0, "kd": 2.0, "offset_deg": 10.0, "amplitude_deg": 20.0, "frequency_hz": 0.7,
       "phase_deg": 30.0, "torque_limit_n_m": 15.0}
@@ -41,34 +40,53 @@ def _model(kind: str) -> tuple:
     subject = Subject(70.0, 1.72)
     if kind == "arm":
         chain = build_chain("arm", subject, "course", 9.81)
-        km = kernel_model(chain, passive_rows(chain, COURSE_ARM_PASSIVE_NORMAL),
-                          active_rows(chain, _active(("elbow",))), coupled_rows(chain))
+        km = kernel_model(chain, joint_terms={"passive": COURSE_ARM_PASSIVE_NORMAL,
+                                              "active": _active(("elbow",))})
     elif kind == "leg":  # off-axis foot (B != 0), coupled moments, PD at the hip
         chain = build_chain("leg", subject, "winter", 9.81)
-        km = kernel_model(chain, passive_rows(chain, DAVY_AUDU_1987),
-                          active_rows(chain, _active(("hip",))),
-                          coupled_rows(chain, "riener-edrich-1999"))
-    else:  # the seated knee with a stimulated muscle
+        km = kernel_model(chain, joint_terms={"passive": DAVY_AUDU_1987,
+                                              "active": _active(("hip",))},
+                          coupled="riener-edrich-1999")
+    else:  # the seated knee with an agonist and an antagonist, each on its own channel
         chain = build_chain("knee", subject, "winter", 9.81)
-        km = kernel_model(chain, passive_rows(chain, {"knee": DAVY_AUDU_1987["knee"]}),
-                          active_rows(chain, None), coupled_rows(chain), Muscle(),
-                          Stimulation("step", amplitude=0.8))
+        km = kernel_model(chain, joint_terms={"passive": {"knee": DAVY_AUDU_1987["knee"]}},
+                          muscles=[(Muscle(), Stimulation("step", amplitude=0.8)),
+                                   (Muscle(name="flexor", direction=1.0, fmax_n=600.0),
+                                    Stimulation("ramp", amplitude=0.5, rise_s=1.0))])
     return chain, km
+
+
+def _state(chain, km: KernelModel, q, qd, structure: Structure | None = None) -> np.ndarray:
+    layout = StateLayout.of(structure or Structure.of(km))
+    x = layout.initial(chain.sigma, chain.base_rad, q, qd)
+    for e in layout.entries:
+        if e.name.endswith("_activation"):
+            x[e.offset] = 0.4
+    return x
 
 
 @pytest.mark.parametrize("kind", ["arm", "leg", "knee"])
 def test_generated_accelerations_equal_the_chain_mechanics(kind: str) -> None:
+    """The joint moments the generated code reports (every torque signal but gravity's and the
+    net) drive Chain.accelerations to the accelerations the generated code integrates."""
     chain, km = _model(kind)
-    compiled = codegen.kernels_for(km)
+    structure = Structure.of(km)
+    compiled = codegen.kernels(structure)
+    columns = generator.signal_columns(structure)
+    moments = [i for i, c in enumerate(columns) if c.scope == "joint"
+               and c.name.endswith("_torque_n_m") and c.name not in (
+                   "gravity_torque_n_m", "net_torque_n_m", "muscle_torque_n_m")]
+    muscles = [i for i, c in enumerate(columns) if c.name == "muscle_torque_n_m"]
     rng = np.random.default_rng(3)
-    ws = workspace(chain.n)
     for _ in range(20):
         q = rng.uniform(-1.2, 1.2, chain.n)
         qd = rng.uniform(-4.0, 4.0, chain.n)
-        x = initial_state(chain, q, qd, activation=0.4)
-        dx = np.empty_like(x)
-        assert compiled.rhs_signals(0.37, x, km, ws, dx)
-        tau = ws[WS_ELASTIC] + ws[WS_DAMPING] + ws[WS_ACTIVE] + ws[WS_COUPLED] + ws[WS_MUSCLE]
+        x = _state(chain, km, q, qd)
+        dx, sig = np.empty_like(x), np.empty(len(columns))
+        assert compiled.rhs_signals(0.37, x, km, sig, dx)
+        tau = np.zeros(chain.n)
+        for i in moments + muscles:
+            tau[columns[i].at] += sig[i]
         assert np.any(tau != 0.0)
         theta, thetadot = x[:chain.n], x[chain.n:2 * chain.n]
         expected = chain.accelerations(theta, thetadot, chain.joint_jacobian().T @ tau)
@@ -78,27 +96,39 @@ def test_generated_accelerations_equal_the_chain_mechanics(kind: str) -> None:
 
 @pytest.mark.parametrize("kind", ["arm", "leg", "knee"])
 def test_signals_and_a_wider_structure_give_the_same_derivative(kind: str) -> None:
+    """With and without signals the derivative is the same, bit for bit; a batch's wider
+    structure (every joint term at every joint, at zero) adds exact zeros to the same states."""
     chain, km = _model(kind)
     narrow = Structure.of(km)
-    wide = replace(narrow, elastic=(True,) * chain.n, damping=(True,) * chain.n,
-                   pd=(True,) * chain.n)
-    x = initial_state(chain, np.full(chain.n, 0.3), np.full(chain.n, -0.8), activation=0.2)
+    on = (True,) * chain.n
+    wide_terms = dict(narrow.terms) | {"passive": (on, on), "active": on, "tone": on}
+    wide = Structure(chain.n, tuple((t, wide_terms[t]) for t in
+                                    ("passive", "active", "coupled", "muscle", "tone")
+                                    if t in wide_terms))
+    q, qd = np.full(chain.n, 0.3), np.full(chain.n, -0.8)
+    x = _state(chain, km, q, qd)
     out = []
-    for structure, name in ((narrow, "rhs"), (narrow, "rhs_signals"), (wide, "rhs")):
+    for name in ("rhs", "rhs_signals"):
         dx = np.empty_like(x)
-        assert getattr(codegen.kernels(structure), name)(0.21, x, km, workspace(chain.n), dx)
+        args = (np.empty(len(generator.signal_columns(narrow))),) if name == "rhs_signals" else ()
+        assert getattr(codegen.kernels(narrow), name)(0.21, x, km, *args, dx)
         out.append(dx)
     np.testing.assert_array_equal(out[0], out[1])
-    np.testing.assert_allclose(out[0], out[2], rtol=1e-15, atol=0.0)
+    xw = _state(chain, km, q, qd, wide)
+    dxw = np.empty_like(xw)
+    assert codegen.kernels(wide).rhs(0.21, xw, km, dxw)
+    narrow_names = StateLayout.of(narrow).names
+    wide_names = StateLayout.of(wide).names
+    for i, name in enumerate(narrow_names):
+        assert dxw[wide_names.index(name)] == pytest.approx(out[0][i], rel=1e-15, abs=0.0), name
 
 
 COLD_RUN = """
 import json, sys
 import limbsim
 from limbsim.physics import codegen
-from limbsim.sim.result import energy_signals
 res = limbsim.run(limbsim.load_scenario("knee-pendulum", ["simulation.duration_s=0.5"]))
-signals = [m.joint_signals.stats for m in codegen._loaded.values()] + [energy_signals.stats]
+signals = [f.stats for m in codegen._loaded.values() for f in (m.joint_signals, m.energy_columns)]
 print(json.dumps({"hits": sum(sum(s.cache_hits.values()) for s in signals),
                   "misses": sum(sum(s.cache_misses.values()) for s in signals),
                   "knee_deg": res["knee_deg"].tolist(),

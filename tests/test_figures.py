@@ -17,7 +17,7 @@ from PIL import Image
 from limbsim.errors import InputError, LimbsimError
 from limbsim.model.chain import build_chain
 from limbsim.model.subject import Subject
-from limbsim.physics.muscle import FL_KINDS, force_length, force_velocity
+from limbsim.physics.terms.muscle import FL_KINDS, force_length, force_velocity
 from limbsim.sim.simulation import run
 from limbsim.views import animation, draw, knee, saved
 from limbsim.views import pendulum as pendulum_figures
@@ -98,7 +98,7 @@ def test_knee_figure_has_the_seeds_ten_charts_with_the_run_data(runs):
 
 
 def test_force_length_and_velocity_curves_are_the_models(runs):
-    """With the muscle given, the curves are limbsim.physics.muscle's; from the columns alone, the same
+    """With the muscle given, the curves are limbsim.physics.terms.muscle's; from the columns alone, the same
     curves are recovered from the operating points."""
     r = runs["knee-extension"]
     m = r.scenario.muscle.build()

@@ -9,9 +9,9 @@ import pytest
 
 import limbsim
 from limbsim.errors import InputError
+from limbsim.model.muscles import Muscle, Stimulation
 from limbsim.model.scenario import load_scenario
-from limbsim.physics import muscle as M
-from limbsim.physics.muscle import Muscle, Stimulation
+from limbsim.physics.terms import muscle as M
 
 KNEE_PASSIVE = {"knee": load_scenario("knee-extension").resolved_passive()["knee"]}
 

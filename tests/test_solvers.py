@@ -67,7 +67,7 @@ def test_rk4_conserves_energy_without_damping(arm):
     total = res["kinetic_energy_j"] + res["potential_energy_j"]
     scale = np.abs(res["kinetic_energy_j"]).max() + np.abs(res["potential_energy_j"]).max()
     assert np.abs(total - total[0]).max() <= 1e-8 * scale
-    assert res["dissipated_energy_j"][-1] == 0.0
+    assert "dissipated_energy_j" not in res.columns  # no damping: no dissipation state
 
 
 def test_damped_energy_account_closes(arm):

@@ -259,7 +259,7 @@ def test_recomputed_torques_equal_the_single_runs_signals(name, overrides):
     b = Batch.from_scenario(sc)
     res = b.run(1, dt=sc.simulation.dt_s, duration=1.0, keep="every", save_every=10)
     one = np.ones(1)
-    tq = batch_torques(b.km, res.t, res.states, one, one, b.P[None], b.D[None])
+    tq = batch_torques(b.km, res.t, res.states, one, one, b.km.joints[None])
     for j, joint in enumerate(res.joints):
         passive = (single[f"{joint}_passive_elastic_torque_n_m"]
                    + single[f"{joint}_passive_damping_torque_n_m"])
@@ -281,7 +281,7 @@ def test_subject_scaling_of_the_torques_matches_building_the_subject():
     b = Batch.from_scenario("knee-pendulum")
     res = b.run(1, mass_kg=[55.0], height_m=[1.6], duration=1.0, keep="every", save_every=10)
     fa, fg = np.array([55 / 70 * (1.6 / 1.72) ** 2]), np.array([55 / 70 * 1.6 / 1.72])
-    tq = batch_torques(b.km, res.t, res.states, fa, fg, b.P[None], b.D[None])
+    tq = batch_torques(b.km, res.t, res.states, fa, fg, b.km.joints[None])
     single = limbsim.run("knee-pendulum", ["subject.mass_kg=55", "subject.height_m=1.6",
                                            "simulation.duration_s=1", "simulation.save_every=10"])
     np.testing.assert_allclose(tq["gravity"][0, :, 0], single["knee_gravity_torque_n_m"],

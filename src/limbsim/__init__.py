@@ -28,8 +28,8 @@ _EXPORTS = {
     "SphericalKnee": "limbsim.model.chain",
     "build_model": "limbsim.model.chain",
     "build_chain": "limbsim.model.chain",
-    "Muscle": "limbsim.physics.muscle",
-    "Stimulation": "limbsim.physics.muscle",
+    "Muscle": "limbsim.model.muscles",
+    "Stimulation": "limbsim.model.muscles",
     "Result": "limbsim.sim.result",
     "Batch": "limbsim.sim.batch",
     "Scenario": "limbsim.model.scenario",
@@ -45,9 +45,9 @@ __all__ = ["Batch", "Chain", "InputError", "LimbsimError", "Muscle", "Result", "
 if TYPE_CHECKING:
     from limbsim.errors import InputError, LimbsimError, SimulationError
     from limbsim.model.chain import Chain, SphericalKnee, build_chain, build_model
+    from limbsim.model.muscles import Muscle, Stimulation
     from limbsim.model.scenario import Scenario, load_scenario
     from limbsim.model.subject import Subject
-    from limbsim.physics.muscle import Muscle, Stimulation
     from limbsim.sim.batch import Batch
     from limbsim.sim.result import Result
     from limbsim.sim.simulation import run, simulate

@@ -27,17 +27,18 @@ from typing import Any
 import llvmlite.binding as llvm
 import numba
 
-#: The modules whose compiled functions call each other.
-KERNEL_MODULES = ("_jit", "physics/elementary", "physics/dynamics", "physics/forces",
-                  "physics/muscle", "physics/rhs", "sim/solvers", "physics/kernels",
-                  "physics/codegen")
+#: The sources whose compiled functions call each other: every module of the physics layer (the
+#: terms' helpers are inlined into the generated code), the solvers and this one.
+KERNEL_SOURCES = ("_jit.py", "physics/**/*.py", "sim/solvers.py")
 
 
 def _cache_dir() -> Path:
     here = Path(__file__).parent
     digest = hashlib.sha256()
-    for name in KERNEL_MODULES:
-        digest.update((here / f"{name}.py").read_bytes())
+    for pattern in KERNEL_SOURCES:
+        for path in sorted(here.glob(pattern)):
+            digest.update(path.relative_to(here).as_posix().encode())
+            digest.update(path.read_bytes())
     digest.update(numba.__version__.encode())
     root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return root / "limbsim" / "numba" / digest.hexdigest()[:16]

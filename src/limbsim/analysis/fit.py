@@ -5,7 +5,7 @@
 
 The model is the ``knee-pendulum`` scenario (or ``--base``) with the subject replaced: the seated
 knee, a shank + foot segment scaled from body mass and height, gravity and the passive moment
-(DESIGN.md, :mod:`limbsim.physics.forces`)
+(DESIGN.md, :mod:`limbsim.physics.terms.passive`)
 
     D qdd = -m g d sin(theta) + k1 exp(-k2 (q - phi1)) - k3 exp(-k4 (phi2 - q)) - c qdot,
 
@@ -160,7 +160,7 @@ class PendulumModel:
     def __init__(self, scenario: Any, time_s: np.ndarray, names: Sequence[str], *,
                  initial_deg: float, dt: float = 1e-3) -> None:
         from limbsim.model.scenario import resolved_passive
-        from limbsim.physics.forces import RAD2DEG
+        from limbsim.physics.terms.passive import RAD2DEG
         from limbsim.sim.batch import Batch
 
         self.batch = Batch.from_scenario(scenario)

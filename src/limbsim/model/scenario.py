@@ -96,20 +96,30 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import sys
 import tomllib
 from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal, get_args, get_origin
+from typing import TYPE_CHECKING, Any, Literal, get_args, get_origin
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    create_model,
+    field_validator,
+    model_validator,
+)
 from pydantic.fields import FieldInfo
 
 from limbsim.errors import InputError
 from limbsim.model import anthropometry
 from limbsim.model.passive_sets import COUPLED_PASSIVE_MODELS, PASSIVE_SETS, PassiveParams, sets_with_joint
 from limbsim.model.subject import Subject, check_height_m, check_mass_kg
+from limbsim.physics.terms import JOINT_TERMS
 
 #: Joints of each scenario model, proximal to distal (as :func:`limbsim.model.chain.build_chain`).
 MODEL_JOINTS: dict[str, tuple[str, ...]] = {
@@ -289,11 +299,40 @@ class ActiveConfig(_Table):
                                              description="Saturation of the PD torque, N m.")
 
 
-class JointConfig(_Table):
-    """``[joints.<joint>]``: the moments acting at one joint."""
+def _term_table(term: Any) -> type[_Table]:
+    """The scenario table of a registered joint term, generated from its declared parameters
+    (name, unit, default, allowed range, meaning)."""
+    fields: dict[str, Any] = {
+        p.name: (float, _finite(p.default, ge=p.lo, le=p.hi, allowed=p.allowed,
+                                description=f"{p.doc[:1].upper()}{p.doc[1:]}, {p.unit}."))
+        for p in term.params}
+    doc = f"``[joints.<joint>.{term.name}]``: {term.__doc__ or sys.modules[type(term).__module__].__doc__}"
+    table: type[_Table] = create_model(f"{term.name.title()}Config", __base__=_Table, __doc__=doc,
+                                       **fields)
+    return table
+
+
+#: The table of each joint term under ``[joints.<joint>]``: hand-written for passive (presets,
+#: degrees) and active (degrees, Hz), generated from the declaration for every other term of
+#: the registry (:mod:`limbsim.physics.terms`).
+JOINT_TABLES: dict[str, type[_Table]] = {"passive": PassiveConfig, "active": ActiveConfig}
+JOINT_TABLES |= {t.name: _term_table(t) for t in JOINT_TERMS if t.name not in JOINT_TABLES}
+
+class _JointTables(_Table):
+    """``[joints.<joint>]``: the moments acting at one joint, a table per joint term."""
 
     passive: PassiveConfig | None = _field(None, allowed="a table", description="Passive moment.")
     active: ActiveConfig | None = _field(None, allowed="a table", description="PD tracking torque.")
+
+
+if TYPE_CHECKING:
+    JointConfig = _JointTables
+else:
+    JointConfig = create_model(
+        "JointConfig", __base__=_JointTables, __doc__=_JointTables.__doc__,
+        **{name: (table | None, _field(None, allowed="a table",
+                                       description=f"The {name} term at this joint."))
+           for name, table in JOINT_TABLES.items() if name not in _JointTables.model_fields})
 
 
 class CoupledPassiveConfig(_Table):
@@ -313,8 +352,8 @@ class CoupledPassiveConfig(_Table):
 class MuscleConfig(_Table):
     """``[muscle]``: one Hill-type muscle driven by electrical stimulation (the seeds' quadriceps).
 
-    Keys and defaults are those of :class:`limbsim.physics.muscle.Muscle` (equations and references in
-    :mod:`limbsim.physics.muscle`). Omit the table for a passive run.
+    Keys and defaults are those of :class:`limbsim.model.muscles.Muscle` (equations and references in
+    :mod:`limbsim.physics.terms.muscle`). Omit the table for a passive run.
     """
 
     joint: str = _field("knee", allowed="a joint of the model", description="Joint spanned.")
@@ -371,16 +410,16 @@ class MuscleConfig(_Table):
                            f"greater than threshold = {self.threshold:g}")
         return self
 
-    def build(self) -> Any:
-        """The :class:`limbsim.physics.muscle.Muscle` of this table."""
-        from limbsim.physics.muscle import Muscle
+    def build(self, name: str = "muscle") -> Any:
+        """The :class:`limbsim.model.muscles.Muscle` of this table."""
+        from limbsim.model.muscles import Muscle
 
-        return Muscle(**self.model_dump())
+        return Muscle(name=name, **self.model_dump(exclude={"name", "stimulation"}))
 
 
 class StimulationConfig(_Table):
     """``[stimulation]``: the normalized stimulus s(t) in 0..1 (see
-    :class:`limbsim.physics.muscle.Stimulation`).
+    :class:`limbsim.model.muscles.Stimulation`).
 
     ``profile``: none | step | ramp | trapezoid | csv | pid. ``csv_path`` names a CSV with
     ``time_s`` and ``stimulus`` columns (a path relative to the working directory); ``pid`` drives
@@ -415,14 +454,25 @@ class StimulationConfig(_Table):
         return self
 
     def build(self) -> Any:
-        """The :class:`limbsim.physics.muscle.Stimulation` of this table (reads the CSV series)."""
-        from limbsim.physics.muscle import Stimulation
+        """The :class:`limbsim.model.muscles.Stimulation` of this table (reads the CSV series)."""
+        from limbsim.model.muscles import Stimulation
 
         times = values = None
         if self.profile == "csv":
             times, values = read_stimulus_csv(self.csv_path or "")
         kw = self.model_dump(exclude={"profile", "csv_path"})
         return Stimulation(self.profile, times_s=times, values=values, **kw)
+
+
+class MuscleChannelConfig(MuscleConfig):
+    """``[[muscles]]``: one of several muscles, each with its own stimulation channel
+    (``[muscles.stimulation]``, the keys of ``[stimulation]``; none: the muscle stays passive).
+    The keys of ``[muscle]`` and a ``name``, which prefixes its states and columns."""
+
+    name: str = _field(allowed="a name of letters, digits and _ (e.g. quadriceps)",
+                       description="Muscle name.", pattern=r"^[a-z][a-z0-9_]*$")
+    stimulation: StimulationConfig | None = _field(None, allowed="a table",
+                                                   description="The muscle's stimulus profile.")
 
 
 def read_stimulus_csv(path: str) -> tuple[Any, Any]:
@@ -507,6 +557,9 @@ class Scenario(_Table):
                                          description="Stimulated Hill-type muscle.")
     stimulation: StimulationConfig | None = _field(None, allowed="a table",
                                                    description="Stimulus profile of the muscle.")
+    muscles: list[MuscleChannelConfig] | None = _field(
+        None, allowed="an array of tables ([[muscles]])",
+        description="Several muscles, each with its own stimulation channel.")
     simulation: SimulationConfig = Field(default_factory=SimulationConfig)
 
     # -- validation across tables ----------------------------------------------------------
@@ -568,7 +621,7 @@ class Scenario(_Table):
             # the course's two-angle knee: theta polar angle from the downward vertical, phi
             # azimuth; only gravity acts (the seed gives it no joint moments)
             given: tuple[tuple[object, str], ...] = (
-                (self.joints, "joints"), (self.muscle, "muscle"),
+                (self.joints, "joints"), (self.muscle, "muscle"), (self.muscles, "muscles"),
                 (self.coupled_passive, "coupled_passive"))
             for extra, key in given:
                 if extra:
@@ -591,6 +644,18 @@ class Scenario(_Table):
         if self.stimulation is not None and self.muscle is None:
             raise _Invalid("stimulation", "a table", "a [muscle] table to stimulate",
                            "add [muscle] (defaults: the course's quadriceps) or remove [stimulation]")
+        if self.muscles is not None:
+            if self.muscle is not None:
+                raise _Invalid("muscles", "an array", "either [muscle] or [[muscles]], not both",
+                               "list the single muscle as one [[muscles]] table")
+            seen: set[str] = set()
+            for k, m in enumerate(self.muscles):
+                if m.joint not in self.joint_names:
+                    raise _Invalid(f"muscles[{k}].joint", m.joint,
+                                   f"a joint of the {self.model} model: {', '.join(self.joint_names)}")
+                if m.name in seen:
+                    raise _Invalid(f"muscles[{k}].name", m.name, "a name not used by another muscle")
+                seen.add(m.name)
         coupled = self.coupled_model
         if coupled != "none" and self.model not in ("leg", "knee"):
             raise _Invalid("coupled_passive.model", coupled,
@@ -631,6 +696,15 @@ class Scenario(_Table):
         """The :class:`~limbsim.model.subject.Subject` of ``[subject]``."""
         return Subject(mass_kg=self.subject.mass_kg, height_m=self.subject.height_m,
                        sex=self.subject.sex)
+
+    def muscle_channels(self) -> list[tuple[Any, Any]]:
+        """The (:class:`~limbsim.model.muscles.Muscle`, :class:`~limbsim.model.muscles.Stimulation`
+        or None) pairs of ``[muscle]`` + ``[stimulation]`` or of ``[[muscles]]``."""
+        if self.muscle is not None:
+            stim = self.stimulation.build() if self.stimulation is not None else None
+            return [(self.muscle.build(), stim)]
+        return [(m.build(m.name), m.stimulation.build() if m.stimulation is not None else None)
+                for m in self.muscles or ()]
 
     def resolved_passive(self) -> dict[str, PassiveParams | None]:
         """See :func:`resolved_passive`."""

@@ -5,11 +5,11 @@ change the subject (body mass and height), the initial state, any passive or PD 
 muscle and the stimulation. Each variant is integrated by
 :func:`limbsim.physics.kernels.integrate_fixed` itself (one kernel family, no second implementation), in
 parallel over variants with ``numba.prange``, in chunks so that memory stays bounded whatever N.
-The kernels are compiled for the union of the variants' terms (:class:`limbsim.physics.rhs.Structure`):
+The kernels are compiled for the union of the variants' terms (:class:`limbsim.physics.model.Structure`):
 a variant without a term the others have adds an exact zero. Where the structure allows
 (no muscle: ``Structure.lanes``) and there are at least
-:data:`limbsim.physics.rhs.LANES` variants, they run in blocks of
-:data:`limbsim.physics.rhs.LANES` through a right-hand side vectorized across them (AVX-512 here, 5x
+:data:`limbsim.physics.model.LANES` variants, they run in blocks of
+:data:`limbsim.physics.model.LANES` through a right-hand side vectorized across them (AVX-512 here, 5x
 the throughput of one variant at a time); they agree with single runs to a few ulp (LLVM fuses
 multiply-adds differently in vector code), and a variant that stops early is rerun by the
 single-run kernel, so its status and states are exactly a single run's.
@@ -38,49 +38,40 @@ import numba
 import numpy as np
 
 from limbsim.model.chain import Chain
-from limbsim.physics import codegen
-from limbsim.physics import rhs as rhs_mod
-from limbsim.physics.muscle import MUSCLE_ROW, STIM_ROW
-from limbsim.physics.rhs import Structure
+from limbsim.physics import codegen, generator
+from limbsim.physics.model import LANES, KernelModel, StateLayout, Structure, joint_column
 from limbsim.sim import solvers
-from limbsim.sim.simulation import (
-    _STATUS,
-    active_rows,
-    coupled_rows,
-    initial_state,
-    kernel_model,
-    passive_rows,
-)
+from limbsim.sim.simulation import _STATUS, kernel_model, muscle_list, state_layout
 
 #: Variants per chunk: bounds memory (a chunk's trajectories) whatever N.
 CHUNK = 65_536
 
-_PASSIVE_FIELDS = ("c", "k1", "k2", "k3", "k4", "phi1", "phi2")
-_ACTIVE_FIELDS = ("kp", "kd", "offset", "amplitude", "omega", "phase", "limit")
 
-
-#: Torque terms of :func:`batch_torques`, in its output's first axis.
-TORQUE_TERMS = ("passive", "gravity", "active", "coupled", "muscle")
-
-
-def batch_torques(km: tuple, t: np.ndarray, states: np.ndarray, fa: np.ndarray,
-                  fg: np.ndarray, P: np.ndarray, D: np.ndarray) -> dict[str, np.ndarray]:
-    """Joint torques of G variants' saved states (G, S, state), N m, by term.
+def batch_torques(km: KernelModel, t: np.ndarray, states: np.ndarray, fa: np.ndarray,
+                  fg: np.ndarray, J: np.ndarray) -> dict[str, np.ndarray]:
+    """Joint moments of G variants' saved states (G, S, state), N m, by term.
 
     ``km`` is the base kernel model, ``fa`` = m h^2 and ``fg`` = m h the variants' subject
-    factors, ``P`` and ``D`` their passive and PD rows (G, n, 7). Every term is the kernel's
-    own (:func:`limbsim.physics.kernels.joint_signals`), so these equal the single runs' columns.
-    Returns passive, gravity, and active, coupled, muscle where the model has them, each
-    (G, S, n)."""
-    P, D = np.ascontiguousarray(P), np.ascontiguousarray(D)
-    out = np.empty((len(TORQUE_TERMS), states.shape[0], states.shape[1], km[2].shape[0]))
-    structure = Structure.of(km, P, D)
-    codegen.kernels(structure).torques_chunk(
-        km, np.ascontiguousarray(fa, dtype=float), np.ascontiguousarray(fg, dtype=float), P, D,
+    factors, ``J`` their joint tables (G, n, width). Every moment is the kernel's own signal
+    (:func:`limbsim.physics.kernels.joint_signals`), so these equal the single runs' columns.
+    Returns ``gravity`` and each present term's moment summed over its parts (``passive`` =
+    elastic + damping), each (G, S, n), keyed by the term's name."""
+    J = np.ascontiguousarray(J)
+    structure = Structure.of(km, J)
+    spec = generator.signal_columns(structure)
+    out = np.empty((states.shape[0], states.shape[1], len(spec)))
+    codegen.kernels(structure).signals_chunk(
+        km, np.ascontiguousarray(fa, dtype=float), np.ascontiguousarray(fg, dtype=float), J,
         np.ascontiguousarray(t), np.ascontiguousarray(states), out)
-    present = {"passive": True, "gravity": True, "active": any(structure.pd),
-               "coupled": structure.coupled is not None, "muscle": structure.muscle_joint >= 0}
-    return {name: out[i] for i, name in enumerate(TORQUE_TERMS) if present[name]}
+    n = km.Gs.shape[0]
+    torques: dict[str, np.ndarray] = {}
+    for i, c in enumerate(spec):
+        if c.scope != "joint" or not c.name.endswith("_torque_n_m") or c.name == "net_torque_n_m":
+            continue
+        name = c.term or c.name.removesuffix("_torque_n_m")  # the mechanics' gravity
+        total = torques.setdefault(name, np.zeros(states.shape[:2] + (n,)))
+        total[:, :, c.at] += out[:, :, i]
+    return torques
 
 
 @dataclass
@@ -92,14 +83,14 @@ class BatchResult:
     t
         Saved times, s (shared by all variants).
     states
-        (N, len(t), state) in the kernel's layout (see :mod:`limbsim.physics.rhs`); a variant that
-        stopped early repeats its last state.
+        (N, len(t), state) in the order of ``layout``; a variant that stopped early repeats its
+        last state.
     status
         (N,) status names (``completed``, ``diverged``, ``singular``).
     steps
         (N,) steps taken.
-    joints, sigma, base_rad
-        To turn segment angles into joint angles (:meth:`joint_angles_deg`).
+    joints, sigma, base_rad, layout
+        The states' names and the map from segment to joint angles (:meth:`joint_angles_deg`).
     wall_time_s
         Integration time of the whole batch.
     """
@@ -112,21 +103,15 @@ class BatchResult:
     sigma: np.ndarray
     base_rad: float
     wall_time_s: float
+    layout: StateLayout
 
     def joint_angles_deg(self) -> np.ndarray:
         """(N, len(t), n) clinical joint angles, deg."""
-        n = len(self.joints)
-        theta = self.states[:, :, :n]
-        prev = np.concatenate([np.full(theta.shape[:2] + (1,), self.base_rad), theta[:, :, :-1]],
-                              axis=2)
-        return np.degrees(self.sigma * (theta - prev))
+        return np.degrees(self.layout.joint_state(self.sigma, self.base_rad, self.states)[0])
 
     def joint_velocities_deg_s(self) -> np.ndarray:
         """(N, len(t), n) clinical joint velocities, deg/s."""
-        n = len(self.joints)
-        thd = self.states[:, :, n:2 * n]
-        prev = np.concatenate([np.zeros(thd.shape[:2] + (1,)), thd[:, :, :-1]], axis=2)
-        return np.degrees(self.sigma * (thd - prev))
+        return np.degrees(self.layout.joint_state(self.sigma, self.base_rad, self.states)[1])
 
     def final_deg(self) -> dict[str, np.ndarray]:
         """Final joint angles by joint name, deg."""
@@ -141,21 +126,24 @@ class Batch:
     ----------
     chain
         The base model; variants scale it by subject.
-    passive, active, coupled, coupled_fixed_deg, muscle, stimulation
+    passive, active, joint_terms, coupled, coupled_fixed_deg, muscle, stimulation, muscles
         The base force parameters, as for :func:`limbsim.sim.simulation.simulate`.
     """
 
     def __init__(self, chain: Chain, *, passive: Mapping[str, Any] | None = None,
-                 active: Mapping[str, Any] | None = None, coupled: str = "none",
-                 coupled_fixed_deg: Mapping[str, float] | None = None, muscle: Any = None,
-                 stimulation: Any = None) -> None:
+                 active: Mapping[str, Any] | None = None,
+                 joint_terms: Mapping[str, Mapping[str, Any]] | None = None,
+                 coupled: str = "none", coupled_fixed_deg: Mapping[str, float] | None = None,
+                 muscle: Any = None, stimulation: Any = None,
+                 muscles: Sequence[tuple[Any, Any]] | None = None) -> None:
         self.chain = chain
-        self.P = passive_rows(chain, passive)
-        self.D = active_rows(chain, active)
-        self.km = kernel_model(chain, self.P, self.D,
-                               coupled_rows(chain, coupled, coupled_fixed_deg), muscle,
-                               stimulation)
-        self.nx = 2 * chain.n + rhs_mod.N_MUSCLE + rhs_mod.N_QUAD
+        pairs = muscle_list(muscle, stimulation, muscles)
+        self.muscle_names = tuple(m.name for m, _ in pairs)
+        self.km = kernel_model(chain, joint_terms={"passive": passive or {},
+                                                   "active": active or {}, **(joint_terms or {})},
+                               coupled=coupled, coupled_fixed_deg=coupled_fixed_deg,
+                               muscles=pairs)
+        self.layout = state_layout(chain, self.km, self.muscle_names)
 
     @classmethod
     def from_scenario(cls, scenario: Any) -> Batch:
@@ -177,6 +165,7 @@ class Batch:
             initial_vel_deg_s: Mapping[str, Any] | None = None,
             passive: Mapping[tuple[str, str], Any] | None = None,
             active: Mapping[tuple[str, str], Any] | None = None,
+            joint_terms: Mapping[tuple[str, str, str], Any] | None = None,
             muscle: Mapping[int, Any] | None = None,
             solver: str = "rk4", dt: float = 1e-3, duration: float = 1.0,
             keep: str = "final", save_every: int = 1, energy_check: bool = True,
@@ -187,9 +176,11 @@ class Batch:
         ``mass_kg``, ``height_m`` (subject; the base chain's when omitted), ``initial_deg`` and
         ``initial_vel_deg_s`` by joint, ``passive`` by (joint, field) with fields c, k1..k4
         (SI, exponents per rad) and phi1, phi2 (rad), ``active`` by (joint, field) with fields
-        kp, kd, offset, amplitude (rad), omega (rad/s), phase (rad), limit (N m), ``muscle`` by
-        index of :mod:`limbsim.physics.muscle`'s M_* layout. ``keep``: ``"final"`` or ``"every"``
-        (every ``save_every``-th step). ``workers``: threads (default: all cores).
+        kp, kd, offset, amplitude (rad), omega (rad/s), phase (rad), limit (N m),
+        ``joint_terms`` by (term, joint, field) for any joint term (its ``params``), ``muscle``
+        by column of the first muscle's row (``M_*`` of :mod:`limbsim.physics.terms.muscle`).
+        ``keep``: ``"final"`` or ``"every"`` (every ``save_every``-th step). ``workers``:
+        threads (default: all cores).
         """
         if solver not in solvers.FIXED_STEP:
             raise ValueError(f"solver {solver!r}: batch runs use a fixed-step solver, "
@@ -208,30 +199,29 @@ class Batch:
         qd0 = np.column_stack([np.radians(_per_variant((initial_vel_deg_s or {}).get(j), N,
                                                        ini_qd.get(j, 0.0)))
                                for j in chain.joints])
-        P = np.repeat(self.P[None], N, axis=0)
-        for (joint, field), value in (passive or {}).items():
-            P[:, chain.joints.index(joint), _PASSIVE_FIELDS.index(field)] = _per_variant(value, N, 0)
-        D = np.repeat(self.D[None], N, axis=0)
-        for (joint, field), value in (active or {}).items():
-            D[:, chain.joints.index(joint), _ACTIVE_FIELDS.index(field)] = _per_variant(value, N, 0)
-        MU = np.repeat(np.asarray(self.km[10])[None], N, axis=0)
+        J = np.repeat(self.km.joints[None], N, axis=0)
+        fields = {("passive", j, f): v for (j, f), v in (passive or {}).items()}
+        fields |= {("active", j, f): v for (j, f), v in (active or {}).items()}
+        for (term, joint, field), value in (fields | dict(joint_terms or {})).items():
+            J[:, chain.joints.index(joint), joint_column(term, field)] = _per_variant(value, N, 0)
+        MU = np.repeat(self.km.muscles[None], N, axis=0)
         for index, value in (muscle or {}).items():
-            MU[:, index] = _per_variant(value, N, 0)
-        ST = np.repeat(np.asarray(self.km[11])[None], N, axis=0)
-        assert MU.shape[1] == MUSCLE_ROW and ST.shape[1] == STIM_ROW
-        X0 = np.empty((N, self.nx))
-        for v in range(N):
-            X0[v] = initial_state(chain, q0[v], qd0[v])
+            MU[:, 0, index] = _per_variant(value, N, 0)
+        ST = np.repeat(self.km.stimulation[None], N, axis=0)
+        structure = Structure.of(self.km, J, MU)
+        layout = StateLayout.of(structure, tuple(s.name for s in chain.segments),
+                                self.muscle_names)
+        X0 = np.stack([layout.initial(chain.sigma, chain.base_rad, q0[v], qd0[v])
+                       for v in range(N)]) if N else np.empty((0, layout.size))
         # every `every`-th state and the last one reached (a run stopped early saves no more)
         nsave = nsteps // every + 1 + (1 if nsteps % every else 0)
-        states = np.empty((N, nsave, self.nx))
+        states = np.empty((N, nsave, layout.size))
         status = np.empty(N, dtype=np.int64)
         steps = np.empty(N, dtype=np.int64)
-        structure = Structure.of(self.km, P, D, MU)
         compiled = codegen.kernels(structure, solver)
         # the same integration, vectorized across variants where the structure allows it and
         # there are enough of them (a block of fewer would mostly compute padding, on one core)
-        lanes = structure.lanes and N >= rhs_mod.LANES
+        lanes = structure.lanes and N >= LANES
         run_chunk = compiled.run_chunk_lanes if lanes else compiled.run_chunk
         threads = workers or os.cpu_count() or 1
         old = numba.get_num_threads()
@@ -241,8 +231,8 @@ class Batch:
         try:
             for lo in range(0, N, CHUNK):
                 hi = min(N, lo + CHUNK)
-                run_chunk(self.km, sm[lo:hi], sh[lo:hi], X0[lo:hi], P[lo:hi], D[lo:hi],
-                          MU[lo:hi], ST[lo:hi], 0.0, dt, nsteps, every,
+                run_chunk(self.km, sm[lo:hi], sh[lo:hi], X0[lo:hi], J[lo:hi], MU[lo:hi],
+                          ST[lo:hi], 0.0, dt, nsteps, every,
                           solvers.ENERGY_GROWTH_TOL if energy_check else 0.0, states[lo:hi],
                           status[lo:hi], steps[lo:hi])
         finally:
@@ -252,7 +242,7 @@ class Batch:
         names = np.array([_STATUS[int(s)] for s in status])
         return BatchResult(t=t_steps * dt, states=states, status=names, steps=steps,
                            joints=chain.joints, sigma=np.asarray(chain.sigma),
-                           base_rad=float(chain.base_rad), wall_time_s=wall)
+                           base_rad=float(chain.base_rad), wall_time_s=wall, layout=layout)
 
 
 def _per_variant(value: Any, n: int, default: float) -> np.ndarray:

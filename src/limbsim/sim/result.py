@@ -16,30 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from limbsim._jit import njit
-from limbsim.physics import codegen
-from limbsim.physics import rhs as rhs_mod
-from limbsim.physics.muscle import S_KIND, S_TARGET, STIM_PID
-from limbsim.physics.rhs import JOINT_SIGNALS
-
-#: Energy columns computed by :func:`energy_signals`.
-ENERGY_SIGNALS = ("kinetic_energy_j", "potential_energy_j", "elastic_energy_j",
-                  "dissipated_energy_j", "active_work_j", "coupled_work_j", "muscle_work_j",
-                  "total_energy_j")
-
-
-@njit()
-def energy_signals(km, X, out):  # type: ignore[no-untyped-def]
-    """Fill ``out`` (samples, len(ENERGY_SIGNALS)) from saved states ``X``."""
-    n = km[2].shape[0]
-    ws = np.zeros((rhs_mod.WS_ROWS, n))
-    for k in range(X.shape[0]):
-        kin, pot, el = rhs_mod.stored_energy(km, X[k], ws)
-        o = out[k]
-        e = 2 * n + rhs_mod.N_MUSCLE
-        o[0], o[1], o[2] = kin, pot, el
-        o[3], o[4], o[5], o[6] = X[k, e], X[k, e + 1], X[k, e + 2], X[k, e + 3]
-        o[7] = kin + pot + el + o[3] - o[4] - o[5] - o[6]
+from limbsim.physics import codegen, generator
+from limbsim.physics.model import KernelModel, StateLayout, Structure, term_rows
+from limbsim.physics.terms import by_name
+from limbsim.physics.terms.muscle import S_KIND, S_TARGET, STIM_PID
 
 
 @dataclass
@@ -101,10 +81,11 @@ class Result:
         total = self.columns["total_energy_j"]
         out = {"initial_j": float(total[0]), "final_j": float(total[-1]),
                "max_abs_drift_j": float(np.max(np.abs(total - total[0]))),
-               "dissipated_j": float(self.columns["dissipated_energy_j"][-1])}
-        for work in ("active_work_j", "coupled_work_j", "muscle_work_j"):
-            if work in self.columns:
-                out[work] = float(self.columns[work][-1])
+               "dissipated_j": float(self.columns["dissipated_energy_j"][-1])
+               if "dissipated_energy_j" in self.columns else 0.0}
+        for name in self.columns:  # the work of every source the model has
+            if name.endswith("_work_j"):
+                out[name] = float(self.columns[name][-1])
         return out
 
     def summary(self) -> dict[str, Any]:
@@ -162,46 +143,53 @@ def _json_safe(obj: Any) -> Any:
     return obj
 
 
-def build_columns(km: tuple, joints: tuple[str, ...], t: np.ndarray, X: np.ndarray, *,
-                  has_active: list[bool], has_limit: list[bool], coupled: bool,
-                  muscle_joint: int | None = None) -> dict[str, np.ndarray]:
-    """Named columns of a run from its saved states (signals that are always zero are left out:
-    active torque where a joint has no controller, coupled moments when the model is off,
-    muscle signals without a muscle, the PID's error without a closed loop). A closed loop adds
-    its target angle, ``pid_target_deg``."""
-    n = len(joints)
-    js = np.empty((X.shape[0], n, len(JOINT_SIGNALS)))
-    mus = np.empty((X.shape[0], len(rhs_mod.MUSCLE_SIGNALS)))
-    codegen.kernels_for(km).joint_signals(km, t, X, js, mus)
-    es = np.empty((X.shape[0], len(ENERGY_SIGNALS)))
-    energy_signals(km, X, es)
+def build_columns(km: KernelModel, joints: tuple[str, ...], muscles: tuple[str, ...],
+                  t: np.ndarray, X: np.ndarray) -> dict[str, np.ndarray]:
+    """Named columns of a run from its saved states: ``time_s``, each joint's angle and
+    velocity, then each joint's signals (every term's, as the registry declares them, and the
+    mechanics': acceleration, gravity and net moment), each muscle's signals (prefixed with its
+    name when there are several), a closed loop's target, and the energy account.
+
+    Signals that the run's parameters make meaningless are left out (``Term.keeps``: a
+    saturation flag without a limit, the PID's error without a closed loop)."""
+    st = Structure.of(km)
+    kernels = codegen.kernels(st)
+    spec = generator.signal_columns(st)
+    sig = np.empty((X.shape[0], len(spec)))
+    kernels.joint_signals(km, t, X, sig)
+    energy = generator.energy_columns_of(st)
+    es = np.empty((X.shape[0], len(energy)))
+    kernels.energy_columns(km, X, es)
+    q, qd = StateLayout.of(st).joint_state(km.sigma, km.base, X)
     cols: dict[str, np.ndarray] = {"time_s": t}
     for j, name in enumerate(joints):
-        cols[f"{name}_deg"] = js[:, j, 0] + 0.0  # + 0.0 turns -0.0 (q = -(theta - pi/2)) into 0
-        cols[f"{name}_vel_deg_s"] = js[:, j, 1] + 0.0
-    for j, name in enumerate(joints):
-        for s, sig in enumerate(JOINT_SIGNALS[2:], start=2):
-            if sig == "coupled_passive_torque_n_m" and not coupled:
-                continue
-            if sig in ("active_torque_n_m", "active_target_deg") and not has_active[j]:
-                continue
-            if sig == "active_saturated" and not has_limit[j]:
-                continue
-            if sig == "muscle_torque_n_m" and muscle_joint != j:
-                continue
-            cols[f"{name}_{sig}"] = js[:, j, s]
-    if muscle_joint is not None:
-        pid = km[11][S_KIND] == STIM_PID
-        for i, sig in enumerate(rhs_mod.MUSCLE_SIGNALS):
-            if sig != "pid_error_rad" or pid:
-                cols[sig] = mus[:, i]
-        if pid:  # the closed loop's target angle, as the joint angle is given
-            cols["pid_target_deg"] = np.full(t.shape[0], math.degrees(km[11][S_TARGET]))
-    for e, sig in enumerate(ENERGY_SIGNALS):
-        if (sig == "coupled_work_j" and not coupled) or (sig == "muscle_work_j"
-                                                        and muscle_joint is None):
-            continue
-        cols[sig] = es[:, e]
+        cols[f"{name}_deg"] = np.degrees(q[:, j]) + 0.0  # + 0.0 turns -0.0 into 0
+        cols[f"{name}_vel_deg_s"] = np.degrees(qd[:, j]) + 0.0
+
+    def label(c: generator.Column) -> str:
+        if c.scope == "joint":
+            return f"{joints[c.at]}_{c.name}"
+        return c.name if len(muscles) == 1 else f"{muscles[c.at]}_{c.name}"
+
+    def kept(c: generator.Column) -> bool:
+        if c.term is None:
+            return True
+        term = by_name(c.term)
+        if term.scope == "muscle":
+            return term.keeps(c.name, km.stimulation[c.at])
+        return term.keeps(c.name, term_rows(term, km.joints)[c.at])
+
+    # per joint: the acceleration first, then the terms' moments, then gravity and the net
+    order = sorted(range(len(spec)), key=lambda i: (
+        spec[i].scope != "joint", spec[i].at, spec[i].name != "acc_deg_s2",
+        spec[i].name in ("gravity_torque_n_m", "net_torque_n_m"), i))
+    for i in order:
+        if kept(spec[i]):
+            cols[label(spec[i])] = sig[:, i]
+    for k, name in enumerate(muscles):  # a closed loop's target angle, as the joint angle is
+        if km.stimulation[k, S_KIND] == STIM_PID:
+            column = "pid_target_deg" if len(muscles) == 1 else f"{name}_pid_target_deg"
+            cols[column] = np.full(t.shape[0], math.degrees(km.stimulation[k, S_TARGET]))
+    for e, name in enumerate(energy):
+        cols[name] = es[:, e]
     return cols
-
-

@@ -17,133 +17,126 @@ import numpy as np
 
 from limbsim.errors import SimulationError
 from limbsim.model.chain import Chain, SphericalKnee, build_chain
+from limbsim.model.muscles import Muscle, Stimulation
 from limbsim.physics import codegen
-from limbsim.physics.forces import RAD2DEG
-from limbsim.physics.muscle import MUSCLE_ROW, Muscle, Stimulation
-from limbsim.physics.rhs import ENERGY_GROWTH, N_QUAD, NONFINITE, SETTLED, SINGULAR, Structure
+from limbsim.physics import model as physics_model
+from limbsim.physics.model import (
+    KernelModel,
+    StateLayout,
+    Structure,
+    joint_rows,
+    model_row,
+    term_rows,
+)
+from limbsim.physics.status import ENERGY_GROWTH, NONFINITE, SETTLED, SINGULAR
+from limbsim.physics.terms import JOINT_TERMS, by_name
+from limbsim.physics.terms import coupled as coupled_term
+from limbsim.physics.terms.muscle import MUSCLE_ROW, STIM_ROW
 from limbsim.sim import solvers
 from limbsim.sim.result import Result, build_columns
 
 _STATUS = {0: "completed", SETTLED: "settled", NONFINITE: "diverged", ENERGY_GROWTH: "diverged",
            SINGULAR: "singular"}
-_COUPLED_JOINTS = ("hip", "knee", "ankle")
 
 
-def passive_rows(chain: Chain, passive: Mapping[str, Any] | None) -> np.ndarray:
-    """Kernel rows [c, k1, k2, k3, k4, phi1, phi2] (SI, exponents per rad) per joint.
+def kernel_model(chain: Chain, *, joint_terms: Mapping[str, Mapping[str, Any]] | None = None,
+                 coupled: str = "none", coupled_fixed_deg: Mapping[str, float] | None = None,
+                 muscles: Sequence[tuple[Muscle, Stimulation | None]] = ()) -> KernelModel:
+    """The one conversion of a chain and its force parameters into the compiled model.
 
-    ``passive`` maps joint name to an object with c, k1..k4, phi1_deg, phi2_deg and
-    exponent_unit ("rad" or "deg"); a missing joint has no passive moment. With "deg" the
-    course's exponent k2 (q_deg - phi1_deg) equals (180/pi) k2 (q - phi1): k2, k4 are scaled."""
-    rows = np.zeros((chain.n, 7))
-    rows[:, 5], rows[:, 6] = -1.0, 1.0
-    for j, name in enumerate(chain.joints):
-        p = (passive or {}).get(name)
-        if p is None:
-            continue
-        scale = RAD2DEG if p.exponent_unit == "deg" else 1.0
-        rows[j] = (p.c, p.k1, p.k2 * scale, p.k3, p.k4 * scale, math.radians(p.phi1_deg),
-                   math.radians(p.phi2_deg))
-    return rows
-
-
-def active_rows(chain: Chain, active: Mapping[str, Any] | None) -> np.ndarray:
-    """Kernel rows [kp, kd, offset, amplitude, omega, phase, limit] (SI) per joint.
-
-    ``active`` maps joint name to an object with kp (N m/rad), kd (N m s/rad), offset_deg,
-    amplitude_deg, frequency_hz, phase_deg and torque_limit_n_m (None: no limit)."""
-    rows = np.zeros((chain.n, 7))
-    rows[:, 6] = math.inf
-    for j, name in enumerate(chain.joints):
-        a = (active or {}).get(name)
-        if a is None:
-            continue
-        limit = math.inf if a.torque_limit_n_m is None else a.torque_limit_n_m
-        rows[j] = (a.kp, a.kd, math.radians(a.offset_deg), math.radians(a.amplitude_deg),
-                   2.0 * math.pi * a.frequency_hz, math.radians(a.phase_deg), limit)
-    return rows
-
-
-def coupled_rows(chain: Chain, model: str = "none", fixed_deg: Mapping[str, float] | None = None
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Indices of hip, knee, ankle in the chain for the Riener & Edrich model, and fixed angles
-    (deg) for the joints the chain lacks (the seated knee: hip 90, ankle 0 by default)."""
-    idx = np.full(3, -1, dtype=np.int64)
-    fixed = np.array([90.0, 0.0, 0.0])
-    if model == "riener-edrich-1999":
-        for k, name in enumerate(_COUPLED_JOINTS):
-            if name in chain.joints:
-                idx[k] = chain.joints.index(name)
-            elif fixed_deg and name in fixed_deg:
-                fixed[k] = fixed_deg[name]
-        if not (idx >= 0).any():
-            raise ValueError("the Riener & Edrich model needs a hip, knee or ankle joint")
-    elif model != "none":
-        raise ValueError(f"unknown coupled passive model {model!r}")
-    return idx, fixed
-
-
-def kernel_model(chain: Chain, passive: np.ndarray, active: np.ndarray,
-                 coupled: tuple[np.ndarray, np.ndarray], muscle: Muscle | None = None,
-                 stimulation: Stimulation | None = None) -> tuple:
-    """The tuple of arrays the compiled kernels take (layout in :mod:`limbsim.physics.rhs`)."""
-    idx, fixed = coupled
-    if muscle is not None:
+    ``joint_terms`` maps a joint term's name (``passive``, ``active``, ``tone``, ...) to a map of
+    joint name to that term's parameters (an object the term's ``row`` reads; None: absent);
+    ``coupled`` names the coupled passive model with ``coupled_fixed_deg`` the angles of the
+    joints the chain lacks; ``muscles`` lists (muscle, stimulation) pairs, each with its own
+    channel."""
+    J = joint_rows(chain.n)
+    for name, per_joint in (joint_terms or {}).items():
+        term_rows(by_name(name), J)[:] = term_table(chain, name, per_joint)
+    model = model_row()
+    term_rows(by_name("coupled"), model)[:] = coupled_term.row(chain.joints, coupled,
+                                                                coupled_fixed_deg)
+    rows, stims, series = [], [], []
+    for muscle, stimulation in muscles:
         if muscle.joint not in chain.joints:
             raise ValueError(f"the muscle spans {muscle.joint!r}, which the {chain.kind} model "
                              f"lacks; joints: {', '.join(chain.joints)}")
-        mrow = muscle.row(chain.joints.index(muscle.joint))
-    else:
-        mrow = np.zeros(MUSCLE_ROW)
-    stim = stimulation if stimulation is not None else Stimulation()
-    return (chain.A, chain.B, chain.Gs, chain.Gk, chain.sigma, float(chain.base_rad),
-            np.ascontiguousarray(passive), np.ascontiguousarray(active),
-            np.ascontiguousarray(idx), np.ascontiguousarray(fixed), mrow, stim.row(),
-            np.ascontiguousarray(stim.times_s), np.ascontiguousarray(stim.values))
+        stim = stimulation if stimulation is not None else Stimulation()
+        rows.append(muscle.row(chain.joints.index(muscle.joint)))
+        stims.append(stim.row())
+        series.append((stim.times_s, stim.values))
+    return physics_model.kernel_model(
+        chain.A, chain.B, chain.Gs, chain.Gk, chain.sigma, chain.base_rad, J, model,
+        np.array(rows).reshape(-1, MUSCLE_ROW), np.array(stims).reshape(-1, STIM_ROW), series)
 
 
-def initial_state(chain: Chain, q_rad: Sequence[float], qd_rad: Sequence[float],
-                  activation: float = 0.0) -> np.ndarray:
-    """State vector from joint angles and velocities (rad, rad/s): muscle at ``activation`` with
-    full fitness, energy account at zero."""
-    q = np.asarray(q_rad, dtype=float)
-    qd = np.asarray(qd_rad, dtype=float)
-    theta = chain.segment_angles(q)
-    thd = np.cumsum(chain.sigma * qd)
-    return np.concatenate([theta, thd, [activation, 1.0, 0.0], np.zeros(N_QUAD)])
+def term_table(chain: Chain, term: str, per_joint: Mapping[str, Any] | None) -> np.ndarray:
+    """(n, width) rows of joint term ``term`` (SI, its declared columns): ``per_joint`` maps
+    joint names to the term's parameters (a parameter set may name joints the chain lacks:
+    they are not used); a joint without is at the term's defaults (absent)."""
+    t = by_name(term)
+    rows = np.tile([p.default for p in t.params], (chain.n, 1)).astype(float)
+    for j, joint in enumerate(chain.joints):
+        config = (per_joint or {}).get(joint)
+        if config is not None:
+            rows[j] = t.row(config)
+    return rows
+
+
+def state_layout(chain: Chain, km: KernelModel, muscle_names: Sequence[str] = ()
+                 ) -> StateLayout:
+    """The spoken state layout of ``km`` (segment and muscle names)."""
+    return StateLayout.of(Structure.of(km), tuple(s.name for s in chain.segments),
+                          tuple(muscle_names))
+
+
+def muscle_list(muscle: Muscle | None = None, stimulation: Stimulation | None = None,
+                muscles: Sequence[tuple[Muscle, Stimulation | None]] | None = None
+                ) -> list[tuple[Muscle, Stimulation | None]]:
+    """The (muscle, stimulation) pairs of the single-muscle keywords or of ``muscles``."""
+    if muscle is not None and muscles:
+        raise ValueError("give either muscle (with stimulation) or muscles, not both")
+    if muscles:
+        return list(muscles)
+    if stimulation is not None and muscle is None:
+        raise ValueError("a stimulation needs a muscle to stimulate")
+    return [(muscle, stimulation)] if muscle is not None else []
 
 
 def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
              initial_vel_deg_s: Mapping[str, float] | None = None,
              passive: Mapping[str, Any] | None = None, active: Mapping[str, Any] | None = None,
-             coupled: str = "none", coupled_fixed_deg: Mapping[str, float] | None = None,
+             joint_terms: Mapping[str, Mapping[str, Any]] | None = None, coupled: str = "none",
+             coupled_fixed_deg: Mapping[str, float] | None = None,
              solver: str = "rk4", dt: float = 1e-3, duration: float = 5.0, save_every: int = 1,
              settle_velocity_deg_s: float | None = None, settle_time_s: float = 0.5,
              energy_check: bool = True, rtol: float = 1e-9, atol: float = 1e-11,
              muscle: Muscle | None = None, stimulation: Stimulation | None = None,
+             muscles: Sequence[tuple[Muscle, Stimulation | None]] | None = None,
              initial_activation: float = 0.0,
              scenario: Any = None, raise_on_divergence: bool = True) -> Result:
     """Simulate ``chain`` and return a :class:`Result` with every signal.
 
     Angles are clinical joint angles in degrees at this edge (missing joints start at 0).
+    ``passive`` and ``active`` map joint names to those terms' parameters, ``joint_terms`` any
+    joint term's (see :func:`kernel_model`); ``muscle`` with ``stimulation`` is one muscle,
+    ``muscles`` a list of (muscle, stimulation) channels; every muscle starts at
+    ``initial_activation``.
     A run that diverges raises :class:`~limbsim.errors.SimulationError` whose ``result`` holds
     everything up to the last good state (unless ``raise_on_divergence`` is False)."""
     q0 = [math.radians((initial_deg or {}).get(j, 0.0)) for j in chain.joints]
     qd0 = [math.radians((initial_vel_deg_s or {}).get(j, 0.0)) for j in chain.joints]
-    P = passive_rows(chain, passive)
-    D = active_rows(chain, active)
-    km = kernel_model(chain, P, D, coupled_rows(chain, coupled, coupled_fixed_deg), muscle,
-                      stimulation)
-    x0 = initial_state(chain, q0, qd0, initial_activation)
+    pairs = muscle_list(muscle, stimulation, muscles)
+    terms = {"passive": passive or {}, "active": active or {}, **(joint_terms or {})}
+    km = kernel_model(chain, joint_terms=terms, coupled=coupled,
+                      coupled_fixed_deg=coupled_fixed_deg, muscles=pairs)
+    names = tuple(m.name for m, _ in pairs)
+    layout = state_layout(chain, km, names)
+    x0 = layout.initial(chain.sigma, chain.base_rad, np.array(q0), np.array(qd0),
+                        **{f"{name}_activation": initial_activation for name in names})
     settle = math.radians(settle_velocity_deg_s) if settle_velocity_deg_s is not None else None
 
     def columns_of(t: np.ndarray, x: np.ndarray) -> dict[str, np.ndarray]:
-        return build_columns(km, chain.joints, t, x,
-                             has_active=[bool(D[j, 0] or D[j, 1]) for j in range(chain.n)],
-                             has_limit=[bool(math.isfinite(D[j, 6]) and (D[j, 0] or D[j, 1]))
-                                        for j in range(chain.n)],
-                             coupled=coupled != "none",
-                             muscle_joint=chain.joints.index(muscle.joint) if muscle else None)
+        return build_columns(km, chain.joints, names, t, x)
 
     # a first run of this structure compiles the columns' kernels alongside the integrator
     with codegen.compiling_alongside(Structure.of(km), lambda: columns_of(np.zeros(1), x0[None])):
@@ -209,8 +202,8 @@ def run(scenario: Any, overrides: Sequence[str] = (), *, raise_on_divergence: bo
 
 def scenario_model(sc: Any) -> tuple[Chain, dict[str, Any]]:
     """The chain of a (chain-model) scenario and its force keywords for :func:`simulate` and
-    :class:`limbsim.sim.batch.Batch`: passive, active, coupled, coupled_fixed_deg, muscle,
-    stimulation."""
+    :class:`limbsim.sim.batch.Batch`: passive, active, the other joint terms' tables
+    (``joint_terms``, by the registry), coupled, coupled_fixed_deg and the muscle channels."""
     chain = build_chain(sc.model, sc.to_subject(), sc.subject.segments,
                         sc.environment.gravity_m_s2)
     coupled = sc.coupled_passive
@@ -221,8 +214,9 @@ def scenario_model(sc: Any) -> tuple[Chain, dict[str, Any]]:
         "coupled": sc.coupled_model,
         "coupled_fixed_deg": ({"hip": coupled.hip_deg, "ankle": coupled.ankle_deg}
                               if coupled else None),
-        "muscle": sc.muscle.build() if sc.muscle is not None else None,
-        "stimulation": sc.stimulation.build() if sc.stimulation is not None else None,
+        "joint_terms": {t.name: {j: getattr(spec, t.name) for j, spec in sc.joints.items()}
+                        for t in JOINT_TERMS if t.name not in ("passive", "active")},
+        "muscles": sc.muscle_channels(),
     }
     return chain, forces
 

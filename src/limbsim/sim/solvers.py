@@ -25,8 +25,8 @@ import numpy as np
 
 from limbsim._jit import njit
 from limbsim.physics import codegen, dynamics
-from limbsim.physics import rhs as rhs_mod
-from limbsim.physics.rhs import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR, WS_QD
+from limbsim.physics.model import KernelModel, StateLayout, Structure
+from limbsim.physics.status import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR
 
 FIXED_STEP = ("rk4", "semi-implicit-euler")
 ADAPTIVE = ("DOP853", "Radau", "LSODA")
@@ -74,11 +74,11 @@ _MESSAGES = {
 }
 
 
-def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, duration: float,
+def integrate(km: KernelModel, x0: np.ndarray, *, solver: str = "rk4", dt: float, duration: float,
               save_every: int = 1, t0: float = 0.0, settle_velocity: float | None = None,
               settle_time: float = 0.5, energy_check: bool = True, rtol: float = 1e-9,
               atol: float = 1e-11) -> Integration:
-    """Integrate the chain ``km`` from state ``x0`` (see :mod:`limbsim.physics.rhs`).
+    """Integrate the chain ``km`` from state ``x0`` (see :mod:`limbsim.physics.model`).
 
     Parameters
     ----------
@@ -98,21 +98,19 @@ def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, dura
         Tolerances of the adaptive methods.
     """
     nsteps = int(round(duration / dt))
-    ws = rhs_mod.workspace(km[2].shape[0])
-    tol = rhs_mod.energy_tolerance(km, np.ascontiguousarray(x0, float), ws,
-                                   ENERGY_GROWTH_TOL if energy_check else 0.0)
+    tol = codegen.kernels_for(km).energy_tolerance(km, np.ascontiguousarray(x0, float),
+                                                   ENERGY_GROWTH_TOL if energy_check else 0.0)
     if solver in FIXED_STEP:
         kernel = codegen.kernels_for(km, solver).integrate_fixed
         out = np.empty((nsteps // save_every + 2, x0.shape[0]))
         settle_steps = int(round(settle_time / dt)) if settle_velocity is not None else 0
         stages = np.empty((6, x0.shape[0]))
         if not kernel.signatures:  # compile it, or load it from the cache, outside the timing
-            kernel(km, np.array(x0, dtype=float), t0, dt, 0, save_every, 0.0, 0, tol, out, ws,
-                   stages)
+            kernel(km, np.array(x0, dtype=float), t0, dt, 0, save_every, 0.0, 0, tol, out, stages)
         start = time.perf_counter()
         status, nsaved, k, settle_start = kernel(
             km, np.array(x0, dtype=float), t0, dt, nsteps, save_every, settle_velocity or 0.0,
-            settle_steps, tol, out, ws, stages)
+            settle_steps, tol, out, stages)
         steps = np.arange(nsaved) * save_every
         steps[-1] = min(steps[-1], k)
         t = t0 + steps * dt
@@ -121,14 +119,13 @@ def integrate(km: tuple, x0: np.ndarray, *, solver: str = "rk4", dt: float, dura
         return Integration(t, out[:nsaved], int(status), _MESSAGES[int(status)], int(k),
                            int(nfev), settle, time.perf_counter() - start)
     if solver in ADAPTIVE:
-        rhs = codegen.kernels_for(km).rhs
-        return _integrate_adaptive(km, rhs, x0, solver, dt * save_every, duration, t0,
+        return _integrate_adaptive(km, codegen.kernels_for(km), x0, solver, dt * save_every, duration, t0,
                                    settle_velocity, settle_time, tol, rtol, atol,
                                    time.perf_counter())
     raise ValueError(f"unknown solver {solver!r}; choose one of {', '.join(INTEGRATORS)}")
 
 
-def _integrate_adaptive(km: tuple, rhs: Any, x0: np.ndarray, solver: str, dt_out: float,
+def _integrate_adaptive(km: KernelModel, kernels: Any, x0: np.ndarray, solver: str, dt_out: float,
                         duration: float, t0: float, settle_velocity: float | None,
                         settle_time: float, tol: float, rtol: float, atol: float,
                         start: float) -> Integration:
@@ -136,13 +133,11 @@ def _integrate_adaptive(km: tuple, rhs: Any, x0: np.ndarray, solver: str, dt_out
     the output grid, the result truncated there."""
     from scipy.integrate import solve_ivp
 
-    n = km[2].shape[0]
-    ws = rhs_mod.workspace(n)
     singular = []
 
     def f(t: float, x: np.ndarray) -> np.ndarray:
         dx = np.empty_like(x)
-        if not rhs(t, np.ascontiguousarray(x), km, ws, dx):
+        if not kernels.rhs(t, np.ascontiguousarray(x), km, dx):
             singular.append(t)
             dx[:] = np.nan
         return dx
@@ -157,7 +152,7 @@ def _integrate_adaptive(km: tuple, rhs: Any, x0: np.ndarray, solver: str, dt_out
     if singular:
         status = SINGULAR
     bad = ~np.all(np.isfinite(x), axis=1)
-    e = np.array([rhs_mod.energy_balance(km, row, ws) if np.all(np.isfinite(row)) else np.inf
+    e = np.array([kernels.energy_balance(km, row) if np.all(np.isfinite(row)) else np.inf
                   for row in x])
     grown = e - e[0] > tol
     cut = len(t)
@@ -167,7 +162,8 @@ def _integrate_adaptive(km: tuple, rhs: Any, x0: np.ndarray, solver: str, dt_out
         cut = max(first, 1)
     settle = None
     if settle_velocity is not None and cut > 1:
-        qd = np.array([np.abs(_joint_vel(km, row, n)) for row in x[:cut]])
+        layout = StateLayout.of(Structure.of(km))
+        qd = np.abs(layout.joint_state(km.sigma, km.base, x[:cut])[1])
         still = np.all(qd < settle_velocity, axis=1)
         need = max(int(round(settle_time / dt_out)), 1)
         run = 0
@@ -181,12 +177,6 @@ def _integrate_adaptive(km: tuple, rhs: Any, x0: np.ndarray, solver: str, dt_out
     msg = _MESSAGES[status] if status != NONFINITE or bad.any() else f"{_MESSAGES[status]} ({sol.message})"
     return Integration(t[:cut], x[:cut], status, msg, int(len(sol.t)), int(sol.nfev), settle,
                        time.perf_counter() - start)
-
-
-def _joint_vel(km: tuple, x: np.ndarray, n: int) -> np.ndarray:
-    ws = rhs_mod.workspace(n)
-    rhs_mod.stored_energy(km, x, ws)  # fills the joint state rows
-    return ws[WS_QD].copy()
 
 
 @njit()

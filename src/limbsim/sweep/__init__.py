@@ -895,7 +895,8 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
                         threads: int | None) -> Iterator[tuple[np.ndarray, Trajectories]]:
     """Run the rows of one model through :class:`Batch`, in memory-bounded sub-batches."""
     from limbsim.model.scenario import resolved_passive
-    from limbsim.physics.forces import RAD2DEG
+    from limbsim.physics.model import joint_column
+    from limbsim.physics.terms.passive import RAD2DEG
     from limbsim.sim.batch import Batch, batch_torques
 
     b = Batch.from_scenario(sc)
@@ -905,7 +906,7 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
     every = int(sim.save_every)
     nsteps = int(round(sim.duration_s / sim.dt_s))
     samples = nsteps // every + 1 + (1 if nsteps % every else 0)
-    per_run = samples * (b.nx + 12 * n) * 8
+    per_run = samples * (b.layout.size + 12 * n) * 8
     sub = max(1, min(len(rows), MEMORY_BUDGET_BYTES // per_run))
     passive_sets = resolved_passive(sc)
     fields = {key: _batch_field(key, joints) for key in params}
@@ -914,8 +915,7 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
         G = len(r)
         kw: dict[str, Any] = {"initial_deg": {}, "initial_vel_deg_s": {}, "passive": {},
                               "active": {}}
-        P = np.repeat(b.P[None], G, axis=0)
-        D = np.repeat(b.D[None], G, axis=0)
+        J = np.repeat(b.km.joints[None], G, axis=0)
         mass = np.full(G, chain.subject.mass_kg)
         height = np.full(G, chain.subject.height_m)
         for key, spec in fields.items():
@@ -941,7 +941,7 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
                     field_name = name
                     if name in ("k2", "k4") and deg_exponent:
                         v = v * RAD2DEG
-                P[:, j, _PASSIVE_FIELDS.index(name)] = v
+                J[:, j, joint_column("passive", field_name)] = v
                 kw["passive"][(spec[1], field_name)] = v
             else:
                 j, name = joints.index(spec[1]), _ACTIVE_FIELDS[spec[2]]
@@ -949,7 +949,7 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
                     v = np.radians(v)
                 elif spec[2] == "frequency_hz":
                     v = 2.0 * math.pi * v
-                D[:, j, list(_ACTIVE_FIELDS.values()).index(name)] = v
+                J[:, j, joint_column("active", name)] = v
                 kw["active"][(spec[1], name)] = v
         res = b.run(G, mass_kg=mass, height_m=height, solver=sim.integrator, dt=sim.dt_s,
                     duration=sim.duration_s, keep="every", save_every=every,
@@ -957,8 +957,8 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
         t_saved, status = res.t, res.status
         fa = (mass / chain.subject.mass_kg) * (height / chain.subject.height_m) ** 2
         fg = (mass / chain.subject.mass_kg) * (height / chain.subject.height_m)
-        q, qd = joint_state(b.km, res.states)
-        torques = batch_torques(b.km, res.t, res.states, fa, fg, P, D)
+        q, qd = res.layout.joint_state(res.sigma, res.base_rad, res.states)
+        torques = batch_torques(b.km, res.t, res.states, fa, fg, J)
         np.degrees(q, out=q)
         np.degrees(qd, out=qd)
         del res
@@ -1023,25 +1023,6 @@ def _pad(x: np.ndarray, n: int) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 # Vectorized metrics
 # --------------------------------------------------------------------------------------------
-def joint_state(km: tuple, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Clinical joint angles q_j = sigma_j (theta_j - theta_{j-1}) (theta_{-1} = the base angle)
-    and velocities of batch states (G, S, state), rad and rad/s, each (G, S, n)."""
-    n = km[2].shape[0]
-    sigma, base = np.asarray(km[4], dtype=float), float(km[5])
-    theta = states[:, :, :n]
-    thd = states[:, :, n:2 * n]
-    q = np.empty(theta.shape)
-    qd = np.empty(thd.shape)
-    np.subtract(theta[:, :, :1], base, out=q[:, :, :1])
-    np.subtract(theta[:, :, 1:], theta[:, :, :-1], out=q[:, :, 1:])
-    qd[:, :, :1] = thd[:, :, :1]
-    np.subtract(thd[:, :, 1:], thd[:, :, :-1], out=qd[:, :, 1:])
-    if np.any(sigma != 1.0):
-        q *= sigma
-        qd *= sigma
-    return q, qd
-
-
 def settle_times(t: np.ndarray, qd_deg_s: np.ndarray, threshold_deg_s: float,
                  hold_s: float) -> np.ndarray:
     """Settle time of each run: the first saved time after which every |joint speed| stays
@@ -1560,5 +1541,5 @@ def cli_run(args: Any) -> int:
 
 
 __all__ = ["Distribution", "METRICS", "PENDULUM_COLUMNS", "Progress", "SweepPlan", "SweepReport",
-           "Trajectories", "compute_chunk", "joint_state", "load_spec", "part_path",
+           "Trajectories", "compute_chunk", "load_spec", "part_path",
            "pendulum_metrics_batch", "read_sweep", "run_sweep", "settle_times"]

@@ -69,7 +69,7 @@ def figure_panels(columns: Mapping[str, np.ndarray], *, kind: str, pendulum: Any
         Pendulum-test metrics: an object with ``to_dict()`` (as returned by
         ``limbsim.analysis.pendulum.pendulum_metrics``) or a mapping; adds the ``pendulum`` figure.
     muscle
-        The run's muscle (a :class:`limbsim.physics.muscle.Muscle` or any object with its attributes),
+        The run's muscle (a :class:`limbsim.model.muscles.Muscle` or any object with its attributes),
         for the model's force-length and force-velocity curves. Without it the curves are
         recovered from the run's operating points when they fit one of the models exactly.
     title

@@ -160,7 +160,7 @@ class _ForceVelocity:
 def _force_length_panel(ax: Axes, cols: Mapping[str, np.ndarray], muscle: Any,
                         has_muscle: bool) -> None:
     """Model f_L over normalized fiber length with the run's operating points on it."""
-    from limbsim.physics import muscle as mus
+    from limbsim.physics.terms import muscle as mus
 
     model: _ForceLength | None = None
     if muscle is not None:
@@ -201,7 +201,7 @@ def _force_length_panel(ax: Axes, cols: Mapping[str, np.ndarray], muscle: Any,
 def _force_velocity_panel(ax: Axes, cols: Mapping[str, np.ndarray], muscle: Any,
                           has_muscle: bool) -> None:
     """Model f_V over shortening velocity with the run's operating points on it."""
-    from limbsim.physics import muscle as mus
+    from limbsim.physics.terms import muscle as mus
 
     model: _ForceVelocity | None = None
     if muscle is not None:
@@ -245,12 +245,12 @@ def infer_force_length(l_norm: np.ndarray, fl: np.ndarray, tol: float = 1e-6
                        ) -> _ForceLength | None:
     """The force-length model (kind and width) that reproduces a run's operating points.
 
-    For each kind of :data:`limbsim.physics.muscle.FL_KINDS` the width is solved from the points with
+    For each kind of :data:`limbsim.physics.terms.muscle.FL_KINDS` the width is solved from the points with
     0 < f_L < 1 (parabola: w = |l - 1|/sqrt(1 - f_L); gaussian: gamma = -(l - 1)^2/ln f_L; geyer:
     w = |l - 1|/(ln f_L/ln 0.05)^(1/3)) and kept if every point then agrees within ``tol``.
     None when no model fits (or no point carries the information).
     """
-    from limbsim.physics import muscle as mus
+    from limbsim.physics.terms import muscle as mus
 
     l_norm, fl = np.asarray(l_norm, float), np.asarray(fl, float)
     ok = np.isfinite(l_norm) & np.isfinite(fl)
@@ -282,7 +282,7 @@ def infer_force_velocity(v_short: np.ndarray, fv: np.ndarray, tol: float = 1e-6
     by least squares; eccentric points give N = (f_V - r)/(1 - r), r = (vmax + v)/(vmax - 7.56 K v).
     None unless every point then agrees within ``tol``.
     """
-    from limbsim.physics import muscle as mus
+    from limbsim.physics.terms import muscle as mus
 
     v_short, fv = np.asarray(v_short, float), np.asarray(fv, float)
     ok = np.isfinite(v_short) & np.isfinite(fv)

@@ -85,10 +85,10 @@ def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def _muscle_from_dict(spec: Any) -> Any:
-    """A :class:`limbsim.physics.muscle.Muscle` from the scenario echo's ``muscle`` table, or None."""
+    """A :class:`limbsim.model.muscles.Muscle` from the scenario echo's ``muscle`` table, or None."""
     if not isinstance(spec, Mapping):
         return None
-    from limbsim.physics.muscle import Muscle
+    from limbsim.model.muscles import Muscle
 
     accepted = inspect.signature(Muscle).parameters
     return Muscle(**{k: v for k, v in spec.items() if k in accepted})

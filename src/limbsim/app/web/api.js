@@ -1,4 +1,4 @@
-// The JSON API of limbsim.app.server, as small async functions.
+// The JSON API of limbsim.app.api, as small async functions.
 //
 // Every error answer of the API has the body {"detail": {field, value, allowed, hint, message}};
 // such answers are thrown as ApiError so that the page can show the message next to the field.

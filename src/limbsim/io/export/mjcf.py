@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 
 from limbsim.errors import InputError
 from limbsim.model.chain import Chain
-from limbsim.sim.simulation import passive_rows
+from limbsim.sim.simulation import term_table
 
 #: Long-axis (body z) principal moment as a fraction of the flexion-axis (y) moment. It does not
 #: enter planar motion (see the module docstring); it only has to satisfy the triangle inequality.
@@ -82,7 +82,7 @@ def _vec(*xs: float) -> str:
 
 def _elastic_rows(chain: Chain, passive: Mapping[str, Any] | None) -> Array:
     """Rows [c, k1, k2, k3, k4, phi1, phi2] per joint in SI with exponents per rad."""
-    return passive_rows(chain, passive)
+    return term_table(chain, "passive", passive)
 
 
 def _has_elastic(row: Array) -> bool:
@@ -198,7 +198,7 @@ class PassiveElasticMoment:
 
         tau_j = k1 exp(-k2 (q_j - phi1)) - k3 exp(-k4 (phi2 - q_j)),   q_j = qpos of joint j,
 
-    the moment of :func:`limbsim.physics.forces.passive_elastic`. Install it with
+    the moment of :func:`limbsim.physics.terms.passive.passive_elastic`. Install it with
     ``mujoco.set_mjcb_passive`` (or :func:`installed_passive_callback`): MuJoCo calls it inside
     ``mj_passive`` at every evaluation of the dynamics, hence at every RK4 stage. The viscous
     part belongs in the MJCF joint ``damping`` (:func:`chain_to_mjcf` writes it there).

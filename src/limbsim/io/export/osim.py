@@ -66,7 +66,7 @@ from typing import Any
 
 from limbsim.errors import InputError
 from limbsim.model.chain import Chain
-from limbsim.sim.simulation import passive_rows
+from limbsim.sim.simulation import term_table
 
 #: Long-axis (body y) principal moment as a fraction of the flexion-axis (z) moment; it does not
 #: enter planar motion and only has to satisfy the triangle inequality (as in the MJCF export).
@@ -115,7 +115,7 @@ def passive_expression(c: float, k1: float, k2: float, k3: float, k4: float, phi
         Amplitudes of the lower- and upper-limit exponentials, N m.
     k2, k4
         Their rates, 1/rad (convert a set with ``exponent_unit = "deg"`` first, as
-        :func:`limbsim.sim.simulation.passive_rows` does).
+        :func:`limbsim.sim.simulation.term_table` does).
     phi1, phi2
         Lower and upper limits, rad.
 
@@ -183,7 +183,7 @@ def chain_to_osim(chain: Chain, *, passive: Mapping[str, Any] | None = None,
     """
     q0 = _defaults(chain, default_q_rad, "default_q_rad")
     qd0 = _defaults(chain, default_qd_rad_s, "default_qd_rad_s")
-    rows = passive_rows(chain, passive)
+    rows = term_table(chain, "passive", passive)
 
     doc = ET.Element("OpenSimDocument", Version=DOCUMENT_VERSION)
     model = ET.SubElement(doc, "Model", name=f"limbsim-{chain.kind}-{chain.table}")

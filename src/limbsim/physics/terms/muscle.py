@@ -1,7 +1,7 @@
 """Electrical stimulation to joint torque: stimulus, recruitment, activation, Hill-type muscle.
 
 Each stage is a small compiled function and a named model (equation, defaults with units and
-reference below); :mod:`limbsim.physics.rhs` chains them for one muscle acting on one joint:
+reference below); the muscle term (:data:`TERM`) chains them for each muscle of a model:
 
     s(t) --recruitment--> u --activation dynamics--> a --Hill--> F = mu a Fmax f_L f_V + Fmax f_PE
     tau = direction * F * r(q)
@@ -46,18 +46,21 @@ Closed-loop stimulation (PID on the joint angle, the classic FES control task):
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from limbsim._jit import njit
 from limbsim.physics import elementary
+from limbsim.physics.terms.base import WORK, State, Term
 
-# muscle parameter row (km[10]), one muscle
+#: Columns of a muscle's row (``KernelModel.muscles``, one row per muscle).
 (M_ON, M_JOINT, M_DIR, M_FMAX, M_LOPT, M_VMAX, M_QOPT, M_FL_KIND, M_FL_WIDTH, M_FV_K, M_FV_N,
  M_ARM_KIND, M_R0, M_PHIMAX, M_RHO, M_REC_KIND, M_STHR, M_SSAT, M_TR, M_TF, M_PE_ON, M_KPE,
  M_E0, M_FAT_ON, M_MUMIN, M_TFAT, M_TREC) = range(27)
 MUSCLE_ROW = 27
 
-# stimulation row (km[11])
+#: Columns of a muscle's stimulation row (``KernelModel.stimulation``).
 (S_KIND, S_AMP, S_ONSET, S_RISE, S_PLATEAU, S_FALL, S_TARGET, S_KP, S_KI, S_KD) = range(10)
 STIM_ROW = 10
 
@@ -185,7 +188,7 @@ def stimulated_muscle(t, a, fitness, e_int, q, qd, mp, st, series_t, series_s): 
 
     Returns ``(torque N m, da/dt, dmu/dt, de_int/dt, s, s_command, u, length m, l_norm,
     v_short m/s, f_L, f_V, f_PE, arm m, force N, saturated, e)``: the torque and state rates the
-    right-hand side integrates, then the signals of :data:`limbsim.physics.rhs.MUSCLE_SIGNALS`."""
+    right-hand side integrates, then the signals of :data:`SIGNALS`."""
     err = 0.0
     if st[S_KIND] == STIM_PID:
         err = q - st[S_TARGET]
@@ -235,164 +238,72 @@ def interpolate(xs, ys, x):  # type: ignore[no-untyped-def]
     return ys[lo] + w * (ys[hi] - ys[lo])
 
 
-# -- configuration (Python side) --------------------------------------------------------------
-
-#: Activation time constants (rise, fall), s: the course's and OpenSim gait2392's.
-ACTIVATION_PRESETS = {"course": (0.100, 0.150), "opensim": (0.010, 0.040)}
-
-
-def _deg(x: float) -> float:
-    return float(np.radians(x))
-
-
-class Muscle:
-    """A Hill-type muscle on one joint, SI units; defaults are the course's quadriceps.
-
-    Parameters (keyword only; see the module docstring for the models)
-    ----------
-    joint : str
-        Joint it spans (``knee``).
-    direction : float
-        -1 for an extensor (the quadriceps), +1 for a flexor.
-    fmax_n : float
-        Maximum isometric force, N (course 1800 N).
-    optimal_fiber_length_m : float
-        l_opt, m (0.087 m: gait2392 vasti, the course gives none).
-    vmax_m_s : float
-        Maximum shortening velocity, m/s (10 l_opt/s as in gait2392).
-    optimal_angle_deg : float
-        Joint angle at which the fiber is at l_opt (60 deg: knee-extensor torque peaks at 60-70 deg
-        of flexion).
-    force_length : str
-        ``parabola`` (course), ``gaussian`` (Thelen 2003) or ``geyer`` (Geyer & Herr 2010).
-    force_length_width : float or None
-        w of the parabola (0.5), gamma of the gaussian (0.5) or w of Geyer's curve (0.56).
-    fv_curvature, fv_eccentric_max : float
-        K of the concentric hyperbola (course 2.5) and N, the eccentric force asymptote (1.5).
-    moment_arm : str
-        ``constant`` or ``geyer``; ``moment_arm_m`` its r0 (0.04 m; Geyer 0.06 m), ``phi_max_deg``
-        Geyer's angle of maximum moment arm (165 deg inner angle), ``rho`` the fiber/tendon
-        length factor (1; Geyer 0.7).
-    recruitment : str
-        ``tanh`` (course) or ``linear`` (Veltink 1992) with ``threshold``, ``saturation`` in s.
-    activation : str
-        ``course`` (t_r 100 ms, t_f 150 ms) or ``opensim`` (10 ms, 40 ms); or give
-        ``t_rise_s``, ``t_fall_s``.
-    parallel_elastic : bool
-        Add Thelen's passive parallel element (k_PE 4, e0 0.6).
-    fatigue : bool
-        Riener & Veltink (1998) fitness with ``fitness_min`` 0.2, ``t_fatigue_s`` 30, ``t_recovery_s`` 50.
-    """
-
-    def __init__(self, *, joint: str = "knee", direction: float = -1.0, fmax_n: float = 1800.0,
-                 optimal_fiber_length_m: float = 0.087, vmax_m_s: float | None = None,
-                 optimal_angle_deg: float = 60.0, force_length: str = "parabola",
-                 force_length_width: float | None = None, fv_curvature: float = 2.5,
-                 fv_eccentric_max: float = 1.5, moment_arm: str = "constant",
-                 moment_arm_m: float | None = None, phi_max_deg: float = 165.0,
-                 rho: float | None = None, recruitment: str = "tanh", threshold: float = 0.1,
-                 saturation: float = 0.9, activation: str = "course",
-                 t_rise_s: float | None = None, t_fall_s: float | None = None,
-                 parallel_elastic: bool = False, k_pe: float = 4.0, strain_pe: float = 0.6,
-                 fatigue: bool = False, fitness_min: float = 0.2, t_fatigue_s: float = 30.0,
-                 t_recovery_s: float = 50.0) -> None:
-        self.joint = joint
-        self.direction = direction
-        self.fmax_n = fmax_n
-        self.optimal_fiber_length_m = optimal_fiber_length_m
-        self.vmax_m_s = 10.0 * optimal_fiber_length_m if vmax_m_s is None else vmax_m_s
-        self.optimal_angle_deg = optimal_angle_deg
-        self.force_length = force_length
-        default_w = {"parabola": 0.5, "gaussian": 0.5, "geyer": 0.56}.get(force_length, 0.5)
-        self.force_length_width = default_w if force_length_width is None else force_length_width
-        self.fv_curvature = fv_curvature
-        self.fv_eccentric_max = fv_eccentric_max
-        self.moment_arm = moment_arm
-        geyer = moment_arm == "geyer"
-        self.moment_arm_m = (0.06 if geyer else 0.04) if moment_arm_m is None else moment_arm_m
-        self.phi_max_deg = phi_max_deg
-        self.rho = (0.7 if geyer else 1.0) if rho is None else rho
-        self.recruitment = recruitment
-        self.threshold = threshold
-        self.saturation = saturation
-        t_r, t_f = ACTIVATION_PRESETS[activation]
-        self.activation = activation
-        self.t_rise_s = t_r if t_rise_s is None else t_rise_s
-        self.t_fall_s = t_f if t_fall_s is None else t_fall_s
-        self.parallel_elastic = parallel_elastic
-        self.k_pe = k_pe
-        self.strain_pe = strain_pe
-        self.fatigue = fatigue
-        self.fitness_min = fitness_min
-        self.t_fatigue_s = t_fatigue_s
-        self.t_recovery_s = t_recovery_s
-
-    def row(self, joint_index: int) -> np.ndarray:
-        """The kernel's muscle row (layout M_*)."""
-        r = np.zeros(MUSCLE_ROW)
-        r[M_ON] = 1.0
-        r[M_JOINT] = joint_index
-        r[M_DIR] = self.direction
-        r[M_FMAX] = self.fmax_n
-        r[M_LOPT] = self.optimal_fiber_length_m
-        r[M_VMAX] = self.vmax_m_s
-        r[M_QOPT] = _deg(self.optimal_angle_deg)
-        r[M_FL_KIND] = FL_KINDS.index(self.force_length)
-        r[M_FL_WIDTH] = self.force_length_width
-        r[M_FV_K] = self.fv_curvature
-        r[M_FV_N] = self.fv_eccentric_max
-        r[M_ARM_KIND] = ARM_KINDS.index(self.moment_arm)
-        r[M_R0] = self.moment_arm_m
-        r[M_PHIMAX] = _deg(self.phi_max_deg)
-        r[M_RHO] = self.rho
-        r[M_REC_KIND] = RECRUITMENT_KINDS.index(self.recruitment)
-        r[M_STHR] = self.threshold
-        r[M_SSAT] = self.saturation
-        r[M_TR] = self.t_rise_s
-        r[M_TF] = self.t_fall_s
-        r[M_PE_ON] = 1.0 if self.parallel_elastic else 0.0
-        r[M_KPE] = self.k_pe
-        r[M_E0] = self.strain_pe
-        r[M_FAT_ON] = 1.0 if self.fatigue else 0.0
-        r[M_MUMIN] = self.fitness_min
-        r[M_TFAT] = self.t_fatigue_s
-        r[M_TREC] = self.t_recovery_s
-        return r
+#: Signals of each muscle (columns; a model with several muscles prefixes them with the
+#: muscle's name), in the order :func:`stimulated_muscle` returns them after the rates, with the
+#: muscle's activation and fitness states in their places.
+SIGNALS = ("stimulus", "stimulus_command", "recruitment_u", "activation_a", "fitness_mu",
+           "fiber_length_m", "fiber_length_norm", "fiber_shortening_velocity_m_s",
+           "force_length_factor", "force_velocity_factor", "parallel_elastic_factor",
+           "moment_arm_m", "muscle_force_n", "stimulus_saturated", "pid_error_rad")
 
 
-class Stimulation:
-    """The stimulus s(t) in 0..1: an open-loop profile or a PID on the joint angle.
+class Muscles(Term):
+    """Every stimulated muscle of a model, one parameter and stimulation row each.
 
-    ``profile``: ``none``, ``step`` (``amplitude`` from ``onset_s``), ``ramp`` (rising over
-    ``rise_s``), ``trapezoid`` (``rise_s``, ``plateau_s``, ``fall_s``), ``csv`` (``times_s`` and
-    ``values`` arrays, e.g. read from a CSV file) or ``pid`` (``target_deg``; gains ``kp`` per rad,
-    ``ki`` per rad s, ``kd`` per rad/s)."""
+    Structure key: the joint index of each muscle, in order. Each muscle integrates its
+    activation, its fitness and (for a PID stimulus) the integral of the angle error; their
+    torques add into ``<joint>_muscle_torque_n_m`` and their power into ``muscle_work_j``."""
 
-    def __init__(self, profile: str = "none", *, amplitude: float = 1.0, onset_s: float = 0.0,
-                 rise_s: float = 0.0, plateau_s: float = 0.0, fall_s: float = 0.0,
-                 times_s: np.ndarray | None = None, values: np.ndarray | None = None,
-                 target_deg: float = 0.0, kp: float = 0.0, ki: float = 0.0, kd: float = 0.0
-                 ) -> None:
-        self.profile = profile
-        self.amplitude = amplitude
-        self.onset_s = onset_s
-        self.rise_s = rise_s
-        self.plateau_s = plateau_s
-        self.fall_s = fall_s
-        self.times_s = np.zeros(1) if times_s is None else np.asarray(times_s, dtype=float)
-        self.values = np.zeros(1) if values is None else np.asarray(values, dtype=float)
-        self.target_deg = target_deg
-        self.kp, self.ki, self.kd = kp, ki, kd
+    name = "muscle"
+    order = 40
+    scope = "muscle"
+    energy = ("muscle_work_j", WORK)
+    example = {"muscles": [{"name": "quadriceps", "joint": "knee", "fatigue": True,
+                            "stimulation": {"profile": "step", "amplitude": 0.6, "onset_s": 0.1}},
+                           {"name": "hamstrings", "joint": "knee", "direction": 1,
+                            "fmax_n": 900.0, "optimal_angle_deg": 80.0,
+                            "stimulation": {"profile": "ramp", "amplitude": 0.5, "rise_s": 0.5}}]}
 
-    def row(self) -> np.ndarray:
-        """The kernel's stimulation row (layout S_*)."""
-        r = np.zeros(STIM_ROW)
-        r[S_KIND] = STIM_KINDS.index(self.profile)
-        r[S_AMP] = self.amplitude
-        r[S_ONSET] = self.onset_s
-        r[S_RISE] = self.rise_s
-        r[S_PLATEAU] = self.plateau_s
-        r[S_FALL] = self.fall_s
-        r[S_TARGET] = _deg(self.target_deg)
-        r[S_KP], r[S_KI], r[S_KD] = self.kp, self.ki, self.kd
-        return r
+    def present(self, rows: np.ndarray) -> Any:
+        on = rows[:, :, M_ON] != 0.0
+        joints = []
+        for k in range(rows.shape[1]):
+            where = set(rows[on[:, k], k, M_JOINT].astype(int).tolist())
+            if len(where) > 1:
+                raise ValueError(f"a batch's muscle {k} spans one joint; got joints {sorted(where)}")
+            if where:
+                joints.append(where.pop())
+        return tuple(joints) or None
+
+    def tag(self, key: Any) -> str:
+        return "".join(str(j + 1) for j in key)
+
+    def states(self, key: Any) -> tuple[State, ...]:
+        return tuple(s for k in range(len(key)) for s in (
+            State(f"muscle{k}_activation", "", 0.0), State(f"muscle{k}_fitness", "", 1.0),
+            State(f"muscle{k}_pid_integral_rad_s", "rad s", 0.0)))
+
+    def emit(self, g: Any, key: Any) -> None:
+        for k, j in enumerate(key):
+            a, mu, e = (g.state(self, 3 * k + i) for i in range(3))
+            names = [f"tm{k}", f"da{k}", f"dmu{k}", f"de{k}"] + [f"ms{k}_{i}" for i in range(13)]
+            g.line(f"({', '.join(names)}) = muscle.stimulated_muscle(t, {a}, {mu}, {e}, "
+                   f"{g.q(j)}, {g.qd(j)}, km.muscles[{k}], km.stimulation[{k}], "
+                   f"km.series_t[{k}], km.series_s[{k}])")
+            g.rate(self, 3 * k, f"da{k}")
+            g.rate(self, 3 * k + 1, f"dmu{k}")
+            g.rate(self, 3 * k + 2, f"de{k}")
+            g.torque(j, f"tm{k}")
+            g.power(self, f"tm{k} * {g.qd(j)}")
+            values = names[4:7] + [a, mu] + names[7:]
+            for name, value in zip(SIGNALS, values, strict=True):
+                g.signal(k, name, value, scope="muscle")
+        for j in sorted(set(key)):
+            g.signal(j, "muscle_torque_n_m", " + ".join(f"tm{k}" for k, i in enumerate(key) if i == j))
+
+    def keeps(self, signal: str, row: np.ndarray) -> bool:
+        """``row`` is the muscle's stimulation row here: the PID error is a closed loop's."""
+        return signal != "pid_error_rad" or row[S_KIND] == STIM_PID
+
+
+TERM = Muscles()

@@ -1,0 +1,127 @@
+"""What a force term declares: its parameters, when it is present, its code, signals and states.
+
+A term is one module of :mod:`limbsim.physics.terms` holding a :class:`Term` instance ``TERM``.
+Everything else is derived from these declarations: the compiled model's parameter columns
+(:mod:`limbsim.physics.model`), the structure a kernel is specialized on, the state layout, the
+generated right-hand side (:mod:`limbsim.physics.generator`), the result's columns, the energy
+account, the batch's per-variant fields and the scenario table of the term.
+
+Scopes: a ``joint`` term has one parameter row per joint, side by side with the other joint
+terms' in the kernel model's ``joints`` table; a ``model`` term has one row for the whole chain
+(``model`` vector); the ``muscle`` term has one row per muscle (``muscles``, ``stimulation``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from limbsim.physics.generator import Emitter
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter column of a term: its name (also its key in a generated scenario table),
+    unit, default (the value of a joint without the term), allowed range and meaning."""
+
+    name: str
+    unit: str
+    default: float
+    lo: float = -np.inf
+    hi: float = np.inf
+    doc: str = ""
+
+    @property
+    def allowed(self) -> str:
+        """The allowed range in words, for error messages and the schema."""
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{self.lo:g} to {self.hi:g}{unit}"
+
+
+@dataclass(frozen=True)
+class State:
+    """A state a term integrates itself (a muscle's activation): spoken name, unit, initial
+    value."""
+
+    name: str
+    unit: str
+    initial: float
+
+
+#: Energy slots: what a term's power integrates to, and its sign in the energy account
+#: T + V + U + dissipated - work, which is constant for an exact solution.
+DISSIPATED, WORK = 1.0, -1.0
+
+
+class Term:
+    """Base of the term declarations; a term module subclasses it and sets ``TERM``.
+
+    Attributes
+    ----------
+    name
+        Short name: the structure's key, the scenario table (``[joints.<joint>.<name>]`` for a
+        joint term) and the batch's field prefix.
+    order
+        Where it comes in the sum of joint moments and the energy account (ascending).
+    scope
+        ``joint``, ``model`` or ``muscle`` (see the module docstring).
+    params
+        The parameter columns of the term's rows (joint and model scopes).
+    energy
+        ``(column, sign)``: the energy-account state its power integrates into (``sign``
+        :data:`DISSIPATED` or :data:`WORK`), or None for a conservative term.
+    example
+        A scenario fragment that switches the term on in a seated-knee scenario (the registry's
+        test runs every term with it and checks its columns and energy account).
+    """
+
+    name: str = ""
+    order: float = 0.0
+    scope: str = "joint"
+    params: tuple[Param, ...] = ()
+    energy: tuple[str, float] | None = None
+    example: dict[str, Any] = {}
+
+    # -- structure ------------------------------------------------------------------------
+    def present(self, rows: np.ndarray) -> Any:
+        """The term's part of the compiled structure from its rows: (N, n, width) for a joint
+        term (every variant of a batch), (width,) for a model term, (N, m, row) for muscles.
+        Hashable; a falsy key means the term is absent and emits no code."""
+        raise NotImplementedError
+
+    def tag(self, key: Any) -> str:
+        """A short file-name part for ``key`` (per-joint flags as 0/1 digits)."""
+        flat = np.ravel(np.asarray(key, dtype=object))
+        return "".join(str(int(v)) if isinstance(v, bool | np.bool_) else str(v) for v in flat)
+
+    def states(self, key: Any) -> tuple[State, ...]:
+        """States of its own, in order (none by default)."""
+        return ()
+
+    # -- code -------------------------------------------------------------------------------
+    def time_inputs(self, g: Emitter, key: Any) -> list[str]:
+        """Expressions that depend on time only, evaluated once per stage time (``g.timed``)."""
+        return []
+
+    def emit(self, g: Emitter, key: Any) -> None:
+        """Write the term's code: its joint moments (``g.torque``), state rates (``g.rate``),
+        power (``g.power``) and signals (``g.signal``)."""
+        raise NotImplementedError
+
+    def stored_energy(self, g: Emitter, key: Any) -> list[str]:
+        """Expressions of the potential energy the term stores (an elastic moment), J."""
+        return []
+
+    def row(self, config: Any) -> tuple[float, ...]:
+        """The kernel row (SI) of a scenario table for this term: by default its attributes
+        named after :attr:`params`."""
+        return tuple(float(getattr(config, p.name)) for p in self.params)
+
+    # -- results ----------------------------------------------------------------------------
+    def keeps(self, signal: str, row: np.ndarray) -> bool:
+        """False for a signal that the run's parameters make meaningless (a saturation flag
+        without a limit); ``row`` is the term's row of the signal's joint or muscle."""
+        return True
