@@ -21,7 +21,7 @@ demo: $(STAMP)
 	$(BIN)/limbsim demo --out $(OUT)
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests examples benchmarks
+	$(BIN)/ruff check src tests examples benchmarks validation
 	$(BIN)/mypy
 
 test: lint
@@ -33,7 +33,7 @@ bench: $(STAMP)
 
 # docs/validation.md: every cross-check (OpenSim, MuJoCo, literature, seeds); fails on a violation.
 validate: $(STAMP)
-	$(BIN)/python -m limbsim.validate --out docs/validation.md
+	$(BIN)/python -m validation --out docs/validation.md
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache

@@ -38,6 +38,9 @@ from typing import Any
 
 import numpy as np
 
+# The OpenSim peer is in validation/ at the repository root, not in the installed package.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 REPEATS = 5
 DT_S = 1e-3
 START_DEG = {"shoulder": 35.0, "elbow": -15.0, "wrist": -10.0}
@@ -171,10 +174,8 @@ def bench_opensim(chain: Any, q0: np.ndarray, q_limbsim: np.ndarray, steps: int
                   ) -> dict[str, float]:
     """The same arm in OpenSim (exported .osim): Manager with its default integrator and
     accuracy, and fixed 1 ms steps; wall time per limbsim step (10 s = 10,000 steps)."""
-    try:
-        from limbsim.validate import OpenSimPeer
-    except ImportError:
-        return {}
+    from validation.peers import OpenSimPeer
+
     try:
         peer = OpenSimPeer(chain, _damping())
     except ImportError:

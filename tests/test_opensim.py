@@ -4,8 +4,8 @@ accuracy 1e-10, to 1e-8 rad) as limbsim's closed-form chain, in clinical joint a
 files (.sto) load as states of the exported model; ``limbsim export`` writes files both peers load.
 
 The OpenSim tests skip when ``opensim`` cannot be imported; the export tests that need only MuJoCo
-or nothing run regardless. The comparisons use the cases of :mod:`limbsim.validate`, the same ones
-``make validate`` tabulates in docs/validation.md.
+or nothing run regardless. The comparisons use the cases of validation/ (:mod:`validation.cases`),
+the same ones ``make validate`` tabulates in docs/validation.md.
 """
 
 from __future__ import annotations
@@ -24,17 +24,13 @@ from limbsim.io.export.osim import LONG_AXIS_INERTIA_RATIO, chain_to_osim, passi
 from limbsim.io.export.storage import speed_label, value_label, write_sto
 from limbsim.model.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
 from limbsim.sim.simulation import run
-from limbsim.validate import (
+from validation.cases import (
     CASE_NAMES,
     CHAOTIC_LEG_START_DEG,
     DT_S,
     DURATION_S,
     OPENSIM_ACCURACY,
-    OPENSIM_ANGLE_TOL_RAD,
-    OPENSIM_ENERGY_DRIFT_REL_TOL,
     OPENSIM_EVERY,
-    MuJoCoPeer,
-    OpenSimPeer,
     chain_of,
     energy_scale,
     joint_mass_matrix,
@@ -42,6 +38,8 @@ from limbsim.validate import (
     make_case,
     random_configurations,
 )
+from validation.checks import OPENSIM_ANGLE_TOL_RAD, OPENSIM_ENERGY_DRIFT_REL_TOL
+from validation.peers import MuJoCoPeer, OpenSimPeer, import_opensim
 
 #: The chains of the issue: the knee (course and Winter segments), the arm and the leg.
 CHAINS = [("knee", "course"), ("knee", "winter"), ("arm", "course"), ("leg", "winter")]
@@ -52,8 +50,6 @@ PASSIVE = {"knee": DAVY_AUDU_1987, "leg": DAVY_AUDU_1987, "arm": COURSE_ARM_PASS
 def osim() -> Any:
     """The opensim module (test skipped without it), log file off, console at 'warn'."""
     pytest.importorskip("opensim")
-    from limbsim.validate import import_opensim
-
     return import_opensim()
 
 

@@ -3,7 +3,7 @@
 :func:`chain_to_osim` writes an OpenSim 4 model (XML, standard library only) whose generalized
 coordinates are limbsim's clinical joint angles, so that a trajectory written by
 :func:`limbsim.io.export.storage.write_sto` plays on it and OpenSim's dynamics can be compared
-with limbsim's number for number (``tests/test_opensim.py``, ``limbsim.validate``).
+with limbsim's number for number (``tests/test_opensim.py``, ``validation/``).
 
 Frames. OpenSim's ground has x anterior, y up and z to the subject's right, i.e. out of the
 sagittal plane towards the viewer of limbsim's figures (x to the right, y up). limbsim's absolute
