@@ -4,8 +4,9 @@ accuracy 1e-10, to 1e-8 rad) as limbsim's closed-form chain, in clinical joint a
 files (.sto) load as states of the exported model; ``limbsim export`` writes files both peers load.
 
 The OpenSim tests skip when ``opensim`` cannot be imported; the export tests that need only MuJoCo
-or nothing run regardless. The comparisons use the cases of validation/ (:mod:`validation.cases`),
-the same ones ``make validate`` tabulates in docs/validation.md.
+or nothing run regardless. The comparisons use the cases and the OpenSim peer of validation/
+(:mod:`validation.cases`, :mod:`validation.peers`), the same ones ``make validate`` tabulates in
+docs/validation.md.
 """
 
 from __future__ import annotations
@@ -22,15 +23,14 @@ from limbsim.errors import InputError
 from limbsim.io.export.cli_export import export_file
 from limbsim.io.export.osim import LONG_AXIS_INERTIA_RATIO, chain_to_osim, passive_expression
 from limbsim.io.export.storage import speed_label, value_label, write_sto
-from limbsim.model.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
+from limbsim.model.passive_sets import DAVY_AUDU_1987
 from limbsim.sim.simulation import run
 from validation.cases import (
     CASE_NAMES,
     CHAOTIC_LEG_START_DEG,
-    DT_S,
-    DURATION_S,
     OPENSIM_ACCURACY,
     OPENSIM_EVERY,
+    PASSIVE_SETS,
     chain_of,
     energy_scale,
     joint_mass_matrix,
@@ -38,12 +38,15 @@ from validation.cases import (
     make_case,
     random_configurations,
 )
-from validation.checks import OPENSIM_ANGLE_TOL_RAD, OPENSIM_ENERGY_DRIFT_REL_TOL
-from validation.peers import MuJoCoPeer, OpenSimPeer, import_opensim
+from validation.checks import (
+    OPENSIM_ANGLE_TOL_RAD,
+    OPENSIM_ENERGY_DRIFT_REL_TOL,
+    RK4_ENERGY_DRIFT_REL_TOL,
+)
+from validation.peers import MuJoCoPeer, OpenSimPeer, import_opensim, opensim_times
 
 #: The chains of the issue: the knee (course and Winter segments), the arm and the leg.
 CHAINS = [("knee", "course"), ("knee", "winter"), ("arm", "course"), ("leg", "winter")]
-PASSIVE = {"knee": DAVY_AUDU_1987, "leg": DAVY_AUDU_1987, "arm": COURSE_ARM_PASSIVE_NORMAL}
 
 
 @pytest.fixture(scope="module")
@@ -53,23 +56,16 @@ def osim() -> Any:
     return import_opensim()
 
 
-def peer(kind: str, table: str, passive: Any = None) -> OpenSimPeer:
-    return OpenSimPeer(chain_of(kind, table), passive)
-
-
-def grid(duration: float = DURATION_S) -> np.ndarray:
-    return np.arange(0, int(round(duration / DT_S)) + 1, OPENSIM_EVERY) * DT_S
-
-
 # -- the model file ------------------------------------------------------------------------------
 @pytest.mark.parametrize(("kind", "table"), CHAINS)
 def test_file_loads_without_warnings(osim: Any, kind: str, table: str, tmp_path: Path) -> None:
     """No warning while loading and initializing (with every passive force); the sink does
     capture OpenSim's log (its info messages appear at level info)."""
-    p = peer(kind, table, PASSIVE[kind])
+    chain = chain_of(kind, table)
+    p = OpenSimPeer(chain, PASSIVE_SETS[kind])
     assert p.warnings == ""
     path = tmp_path / "model.osim"
-    path.write_text(chain_to_osim(chain_of(kind, table), passive=PASSIVE[kind]))
+    path.write_text(chain_to_osim(chain, passive=PASSIVE_SETS[kind]))
     sink = osim.StringLogSink()
     osim.Logger.addSink(sink)
     osim.Logger.setLevelString("info")
@@ -93,7 +89,7 @@ def test_bodies_joints_and_forces_match_the_chain(osim: Any, kind: str, table: s
     """Masses, mass centers (body frame), inertias about the mass center, pin joints whose
     coordinates are named after the joints, gravity, and one passive force per joint."""
     chain = chain_of(kind, table)
-    p = peer(kind, table, PASSIVE[kind])
+    p = OpenSimPeer(chain, PASSIVE_SETS[kind])
     model = p.model
     assert model.getBodySet().getSize() == chain.n
     assert model.getJointSet().getSize() == chain.n
@@ -129,7 +125,7 @@ def test_com_positions_and_coordinate_convention(osim: Any, kind: str, table: st
     """Ground COM positions (x, y) equal chain.com_positions(theta(q)) with coordinates = q, and
     z = 0: base orientation, pin-axis signs (knee flexion positive) and the foot's offset COM."""
     chain = chain_of(kind, table)
-    p = peer(kind, table)
+    p = OpenSimPeer(chain)
     for q in random_configurations(chain, seed=1):
         got = p.com_positions(q)
         np.testing.assert_allclose(got[:, :2], chain.com_positions(chain.segment_angles(q)),
@@ -142,7 +138,7 @@ def test_seated_knee_zero_is_horizontal_and_half_pi_hangs(osim: Any) -> None:
     (horizontal), pi/2 hangs it, and flexion beyond pi/2 swings it posterior."""
     chain = chain_of("knee", "winter")
     seg = chain.segments[0]
-    p = peer("knee", "winter")
+    p = OpenSimPeer(chain)
     np.testing.assert_allclose(p.com_positions([0.0])[0], [seg.com_m, 0.0, 0.0], atol=1e-15)
     np.testing.assert_allclose(p.com_positions([math.pi / 2])[0], [0.0, -seg.com_m, 0.0],
                                atol=1e-15)
@@ -153,7 +149,7 @@ def test_seated_knee_zero_is_horizontal_and_half_pi_hangs(osim: Any) -> None:
 def test_mass_matrix_in_joint_coordinates(osim: Any, kind: str, table: str) -> None:
     """calcM (after realizing Position) equals J^-T M(theta) J^-1 to 1e-12 relative."""
     chain = chain_of(kind, table)
-    p = peer(kind, table)
+    p = OpenSimPeer(chain)
     for q in random_configurations(chain, seed=2):
         expected = joint_mass_matrix(chain, q)
         got = p.mass_matrix(q)
@@ -166,7 +162,7 @@ def test_passive_force_equals_passive_params(osim: Any, kind: str) -> None:
     the course arm set's exponents per degree."""
     table = "winter"
     chain = chain_of(kind, table)
-    p = peer(kind, table, PASSIVE[kind])
+    p = OpenSimPeer(chain, PASSIVE_SETS[kind])
     forces = p.model.getForceSet()
     rng = np.random.default_rng(4)
     for _ in range(10):
@@ -176,7 +172,7 @@ def test_passive_force_equals_passive_params(osim: Any, kind: str) -> None:
         p.model.realizeVelocity(p.state)
         for i, joint in enumerate(chain.joints):
             force = osim.ExpressionBasedCoordinateForce.safeDownCast(forces.get(f"{joint}_passive"))
-            expected = float(PASSIVE[kind][joint].moment(q[i], qd[i]))
+            expected = float(PASSIVE_SETS[kind][joint].moment(q[i], qd[i]))
             assert force.calcExpressionForce(p.state) == pytest.approx(expected, rel=1e-12,
                                                                        abs=1e-12)
 
@@ -214,11 +210,10 @@ def test_trajectory_matches_opensim(osim: Any, kind: str, table: str, case_name:
     calcPotentialEnergy) within 1e-8 of the energy scale, and conserved without damping."""
     case = make_case(kind, table, case_name)
     assert case.opensim_accuracy == OPENSIM_ACCURACY
-    chain = chain_of(kind, table)
+    chain = case.chain
     ours = limbsim_trajectory(case)
     assert np.ptp(ours.q, axis=0).min() > 0.1  # every joint actually moved
-    q0 = np.radians([case.start_deg[j] for j in chain.joints])
-    theirs = peer(kind, table, case.passive).trajectory(q0, grid())
+    theirs = OpenSimPeer(chain, case.passive).trajectory(case.q0_rad, opensim_times())
     ours10 = ours.every(OPENSIM_EVERY)
     np.testing.assert_array_equal(ours10.t, theirs.t)
     assert np.abs(ours10.q - theirs.q).max() <= OPENSIM_ANGLE_TOL_RAD
@@ -226,7 +221,7 @@ def test_trajectory_matches_opensim(osim: Any, kind: str, table: str, case_name:
     assert np.abs(ours10.energy - theirs.energy).max() <= OPENSIM_ANGLE_TOL_RAD * scale
     if case_name == "free":
         assert np.abs(theirs.energy - theirs.energy[0]).max() <= OPENSIM_ENERGY_DRIFT_REL_TOL * scale
-        assert np.abs(ours.energy - ours.energy[0]).max() <= 1e-10 * scale
+        assert np.abs(ours.energy - ours.energy[0]).max() <= RK4_ENERGY_DRIFT_REL_TOL * scale
     else:
         assert theirs.energy[-1] < theirs.energy[0]  # the damping dissipated energy
 
@@ -237,12 +232,10 @@ def test_chaotic_leg_converges_with_opensim_accuracy(osim: Any) -> None:
     from dataclasses import replace
 
     case = replace(make_case("leg", "winter", "free"), start_deg=CHAOTIC_LEG_START_DEG)
-    chain = chain_of("leg", "winter")
     ours = limbsim_trajectory(case).every(OPENSIM_EVERY)
-    q0 = np.radians([case.start_deg[j] for j in chain.joints])
-    p = peer("leg", "winter")
-    coarse = np.abs(ours.q - p.trajectory(q0, grid(), accuracy=1e-10).q).max()
-    fine = np.abs(ours.q - p.trajectory(q0, grid(), accuracy=1e-13).q).max()
+    p = OpenSimPeer(case.chain)
+    coarse = np.abs(ours.q - p.trajectory(case.q0_rad, opensim_times(), accuracy=1e-10).q).max()
+    fine = np.abs(ours.q - p.trajectory(case.q0_rad, opensim_times(), accuracy=1e-13).q).max()
     assert coarse > OPENSIM_ANGLE_TOL_RAD
     assert fine < coarse / 100 and fine <= OPENSIM_ANGLE_TOL_RAD
 
