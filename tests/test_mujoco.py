@@ -1,11 +1,14 @@
 """limbsim against MuJoCo: the exported MJCF has the same inertia, mass matrix, bias forces and
-5 s trajectories (RK4, dt 1e-4) as limbsim's closed-form chain, in clinical joint angles."""
+5 s trajectories (RK4, dt 1e-4) as limbsim's closed-form chain, in clinical joint angles.
+
+The chains, limbsim's trajectories and the MuJoCo peer (the MJCF loaded from file, stepped, its
+mass matrix) are those of validation/ (:mod:`validation.cases`, :mod:`validation.peers`), the same
+ones ``make validate`` tabulates in docs/validation.md."""
 
 from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -15,60 +18,34 @@ from limbsim.io.export.mjcf import (
     LONG_AXIS_INERTIA_RATIO,
     NUMERIC_PREFIX,
     chain_to_mjcf,
-    installed_passive_callback,
     mujoco_passive_callback,
 )
-from limbsim.model.chain import Chain, build_chain
 from limbsim.model.passive_sets import COURSE_ARM_PASSIVE_NORMAL, DAVY_AUDU_1987
-from limbsim.model.subject import Subject
-from limbsim.sim.simulation import simulate
+from validation.cases import (
+    DT_S,
+    DURATION_S,
+    Case,
+    chain_of,
+    joint_mass_matrix,
+    limbsim_trajectory,
+    random_configurations,
+    viscous_only,
+)
+from validation.peers import MuJoCoPeer
 
 mujoco = pytest.importorskip("mujoco")
 
-SUBJECT = Subject(70, 1.72)
-DT = 1e-4
-DURATION = 5.0
-#: Agreement required between the two RK4 trajectories, rad.
+#: Agreement required between the two RK4 trajectories, rad, compared after every one of their
+#: NSTEPS steps.
 TRAJECTORY_TOL_RAD = 1e-8
+NSTEPS = int(round(DURATION_S / DT_S))
 
 ARM_START = {"shoulder": 35.0, "elbow": -15.0, "wrist": -10.0}
 LEG_START = {"hip": 40.0, "knee": 30.0, "ankle": 10.0}
 KNEE_START = {"knee": 0.0}
 
-
-def damping(**c: float) -> dict[str, SimpleNamespace]:
-    """Viscous-only passive parameters (no exponential terms) per joint."""
-    return {j: SimpleNamespace(c=v, k1=0.0, k2=0.0, k3=0.0, k4=0.0, phi1_deg=-1.0, phi2_deg=1.0,
-                               exponent_unit="rad") for j, v in c.items()}
-
-
 CHAINS = [("arm", "course"), ("leg", "course"), ("leg", "winter"), ("knee", "course"),
           ("knee", "winter")]
-
-
-def chain_of(kind: str, table: str) -> Chain:
-    return build_chain(kind, SUBJECT, table, 9.81)
-
-
-def load(chain: Chain, passive=None):
-    model = mujoco.MjModel.from_xml_string(chain_to_mjcf(chain, passive=passive, timestep=DT))
-    return model, mujoco.MjData(model)
-
-
-def full_mass_matrix(model, data) -> np.ndarray:
-    """Dense joint-space inertia matrix (mj_fullM changed its signature in MuJoCo 3.x)."""
-    out = np.zeros((model.nv, model.nv))
-    try:
-        mujoco.mj_fullM(model, data, out)
-    except TypeError:
-        mujoco.mj_fullM(model, out, data.qM)
-    return out
-
-
-def random_states(chain: Chain, count: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    rng = np.random.default_rng(seed)
-    return [(rng.uniform(-math.pi, math.pi, chain.n), rng.uniform(-5.0, 5.0, chain.n))
-            for _ in range(count)]
 
 
 @pytest.mark.parametrize(("kind", "table"), CHAINS)
@@ -76,10 +53,11 @@ def test_model_structure_matches_chain(kind, table):
     """Names, masses, COMs, flexion inertias, hinge axes, damping, no extras (limits, armature,
     friction, contacts, geom mass)."""
     chain = chain_of(kind, table)
-    model, _ = load(chain, damping(**{j: 0.1 * (i + 1) for i, j in enumerate(chain.joints)}))
+    model = MuJoCoPeer(chain, viscous_only({j: 0.1 * (i + 1) for i, j in enumerate(chain.joints)})
+                       ).model
     assert model.nq == model.nv == chain.n
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-    assert model.opt.timestep == DT
+    assert model.opt.timestep == DT_S
     np.testing.assert_array_equal(model.opt.gravity, [0.0, 0.0, -9.81])
     for i, (seg, joint) in enumerate(zip(chain.segments, chain.joints, strict=True)):
         body = model.body(seg.name)
@@ -110,41 +88,32 @@ def test_com_positions_and_qpos_convention(kind, table):
     """MuJoCo's COM positions (x, z) equal chain.com_positions(theta(q)) for qpos = q: the base
     orientation, the hinge signs and the off-axis foot COM are right."""
     chain = chain_of(kind, table)
-    model, data = load(chain)
-    for q, _ in random_states(chain, 20, seed=1):
-        data.qpos[:] = q
-        mujoco.mj_kinematics(model, data)
-        got = np.array([data.xipos[model.body(s.name).id][[0, 2]] for s in chain.segments])
-        np.testing.assert_allclose(got, chain.com_positions(chain.segment_angles(q)), rtol=0,
-                                   atol=1e-15)
-        np.testing.assert_allclose(data.xipos[[model.body(s.name).id for s in chain.segments], 1],
-                                   0.0, atol=0)
+    peer = MuJoCoPeer(chain)
+    for q in random_configurations(chain, seed=1):
+        got = peer.com_positions(q)  # (x, z, y)
+        np.testing.assert_allclose(got[:, :2], chain.com_positions(chain.segment_angles(q)),
+                                   rtol=0, atol=1e-15)
+        np.testing.assert_allclose(got[:, 2], 0.0, atol=0)
 
 
 def test_seated_knee_zero_is_horizontal_and_half_pi_hangs():
     """Seated knee: qpos 0 points the shank anterior, qpos pi/2 hangs it straight down."""
     chain = chain_of("knee", "winter")
-    model, data = load(chain)
+    peer = MuJoCoPeer(chain)
     seg = chain.segments[0]
-    body = model.body(seg.name).id
     for q, expected in ((0.0, [seg.com_m, -seg.com_offset_m]),
                         (math.pi / 2, [seg.com_offset_m, -seg.com_m])):
-        data.qpos[0] = q
-        mujoco.mj_kinematics(model, data)
-        np.testing.assert_allclose(data.xipos[body][[0, 2]], expected, atol=1e-15)
+        np.testing.assert_allclose(peer.com_positions([q])[0, :2], expected, atol=1e-15)
 
 
 @pytest.mark.parametrize(("kind", "table"), CHAINS)
 def test_mass_matrix_in_joint_coordinates(kind, table):
     """mj_fullM equals J^-T M(theta) J^-1 (J = dq/dtheta) to 1e-12 relative."""
     chain = chain_of(kind, table)
-    model, data = load(chain)
-    Jinv = np.linalg.inv(chain.joint_jacobian())
-    for q, _ in random_states(chain, 20, seed=2):
-        data.qpos[:] = q
-        mujoco.mj_forward(model, data)
-        expected = Jinv.T @ chain.mass_matrix(chain.segment_angles(q)) @ Jinv
-        got = full_mass_matrix(model, data)
+    peer = MuJoCoPeer(chain)
+    for q in random_configurations(chain, seed=2):
+        expected = joint_mass_matrix(chain, q)
+        got = peer.mass_matrix(q)
         assert np.abs(got - expected).max() <= 1e-12 * np.abs(expected).max(), (got, expected)
 
 
@@ -152,57 +121,34 @@ def test_mass_matrix_in_joint_coordinates(kind, table):
 def test_bias_forces_in_joint_coordinates(kind, table):
     """qfrc_bias (Coriolis, centrifugal, gravity) equals J^-T (V + G) to 1e-12 relative."""
     chain = chain_of(kind, table)
-    model, data = load(chain)
+    peer = MuJoCoPeer(chain)
     Jinv = np.linalg.inv(chain.joint_jacobian())
-    for q, qd in random_states(chain, 20, seed=3):
-        data.qpos[:] = q
-        data.qvel[:] = qd
-        mujoco.mj_forward(model, data)
+    speeds = np.random.default_rng(4)
+    for q in random_configurations(chain, seed=3):
+        qd = speeds.uniform(-5.0, 5.0, chain.n)
+        got = peer.bias_forces(q, qd)
         V, G = chain.bias(chain.segment_angles(q), Jinv @ qd)
         expected = Jinv.T @ (V + G)
         scale = np.abs(Jinv.T @ V).max() + np.abs(Jinv.T @ G).max()
-        assert np.abs(data.qfrc_bias - expected).max() <= 1e-12 * scale, (data.qfrc_bias, expected)
-
-
-def limbsim_trajectory(chain: Chain, start: dict[str, float], passive) -> np.ndarray:
-    res = simulate(chain, initial_deg=start, passive=passive, solver="rk4", dt=DT,
-                   duration=DURATION)
-    assert res.status == "completed"
-    return np.radians(np.column_stack([res[f"{j}_deg"] for j in chain.joints]))
-
-
-def mujoco_trajectory(chain: Chain, start: dict[str, float], passive, elastic: bool
-                      ) -> np.ndarray:
-    """qpos after every RK4 step from rest at ``start``; the elastic passive moment (if asked)
-    through mjcb_passive, which MuJoCo evaluates at every RK4 stage."""
-    model, data = load(chain, passive)
-    data.qpos[:] = np.radians([start.get(j, 0.0) for j in chain.joints])
-    nsteps = int(round(DURATION / DT))
-    out = np.empty((nsteps + 1, chain.n))
-    out[0] = data.qpos
-    callback = mujoco_passive_callback(chain, passive) if elastic else None
-    with installed_passive_callback(callback):
-        for k in range(nsteps):
-            mujoco.mj_step(model, data)
-            out[k + 1] = data.qpos
-    return out
+        assert np.abs(got - expected).max() <= 1e-12 * scale, (got, expected)
 
 
 TRAJECTORIES = {
-    "arm-course": ("arm", "course", ARM_START, damping(shoulder=0.2, elbow=0.3, wrist=0.1)),
-    "leg-course": ("leg", "course", LEG_START, damping(hip=1.09, knee=1.0, ankle=0.943)),
-    "knee-course": ("knee", "course", KNEE_START, damping(knee=1.0)),
-    "knee-winter": ("knee", "winter", KNEE_START, damping(knee=1.0)),
+    "arm-course": Case("arm", "course", "damped", ARM_START,
+                       viscous_only({"shoulder": 0.2, "elbow": 0.3, "wrist": 0.1})),
+    "leg-course": Case("leg", "course", "damped", LEG_START,
+                       viscous_only({"hip": 1.09, "knee": 1.0, "ankle": 0.943})),
+    "knee-course": Case("knee", "course", "damped", KNEE_START, viscous_only({"knee": 1.0})),
+    "knee-winter": Case("knee", "winter", "damped", KNEE_START, viscous_only({"knee": 1.0})),
 }
 
 
-@pytest.mark.parametrize("case", list(TRAJECTORIES))
-def test_damped_swing_matches_mujoco_rk4(case):
+@pytest.mark.parametrize("name", list(TRAJECTORIES))
+def test_damped_swing_matches_mujoco_rk4(name):
     """5 s damped swings from rest: max |q_limbsim - q_mujoco| <= 1e-8 rad over every step."""
-    kind, table, start, passive = TRAJECTORIES[case]
-    chain = chain_of(kind, table)
-    ours = limbsim_trajectory(chain, start, passive)
-    theirs = mujoco_trajectory(chain, start, passive, elastic=False)
+    case = TRAJECTORIES[name]
+    ours = limbsim_trajectory(case).q
+    theirs = MuJoCoPeer(case.chain, case.passive).trajectory(case.q0_rad, NSTEPS).q
     assert ours.shape == theirs.shape
     assert np.ptp(ours, axis=0).min() > 0.1  # every joint actually moved
     assert np.abs(ours - theirs).max() <= TRAJECTORY_TOL_RAD
@@ -210,22 +156,23 @@ def test_damped_swing_matches_mujoco_rk4(case):
 
 ELASTIC = {
     # published set, exponents per rad, both limits of each joint
-    "leg-course-davy-audu-1987": ("leg", "course", LEG_START, DAVY_AUDU_1987),
+    "leg-course-davy-audu-1987": Case("leg", "course", "passive", LEG_START, DAVY_AUDU_1987),
     # the course's arm program, exponents per degree (converted by both sides)
-    "arm-course-passive-normal": ("arm", "course", ARM_START, COURSE_ARM_PASSIVE_NORMAL),
+    "arm-course-passive-normal": Case("arm", "course", "passive", ARM_START,
+                                      COURSE_ARM_PASSIVE_NORMAL),
 }
 
 
 @pytest.mark.skipif(not hasattr(mujoco, "set_mjcb_passive"),
                     reason="this MuJoCo binding cannot install an mjcb_passive callback")
-@pytest.mark.parametrize("case", list(ELASTIC))
-def test_exponential_passive_moment_via_mjcb_passive(case):
+@pytest.mark.parametrize("name", list(ELASTIC))
+def test_exponential_passive_moment_via_mjcb_passive(name):
     """With the double-exponential elastic moment applied through mjcb_passive, the 5 s RK4
     trajectories agree to 1e-8 rad."""
-    kind, table, start, passive = ELASTIC[case]
-    chain = chain_of(kind, table)
-    ours = limbsim_trajectory(chain, start, passive)
-    theirs = mujoco_trajectory(chain, start, passive, elastic=True)
+    case = ELASTIC[name]
+    ours = limbsim_trajectory(case).q
+    theirs = MuJoCoPeer(case.chain, case.passive).trajectory(case.q0_rad, NSTEPS).q
+    assert ours.shape == theirs.shape
     assert np.abs(ours - theirs).max() <= TRAJECTORY_TOL_RAD
     assert mujoco.get_mjcb_passive() is None  # the global callback was restored
 
@@ -238,7 +185,8 @@ def test_passive_callback_moment_equals_passive_params():
     q = np.radians([-25.0, 140.0, -3.0])
     expected = [COURSE_ARM_PASSIVE_NORMAL[j].moment(q[i]) for i, j in enumerate(chain.joints)]
     np.testing.assert_allclose(callback.moments(q), expected, rtol=1e-13)
-    model, data = load(chain, COURSE_ARM_PASSIVE_NORMAL)
+    peer = MuJoCoPeer(chain, COURSE_ARM_PASSIVE_NORMAL)
+    model, data = peer.model, peer.data
     data.qpos[:] = q
     data.qfrc_passive[:] = 0.0
     callback(model, data)

@@ -193,6 +193,14 @@ class MuJoCoPeer:
             self.mujoco.mj_fullM(self.model, out, self.data.qM)
         return out
 
+    def bias_forces(self, q: ArrayLike, qd: ArrayLike) -> Array:
+        """``qfrc_bias`` at ``q`` (rad), ``qd`` (rad/s): the Coriolis, centrifugal and gravity
+        moments c(q, qd) of M(q) qdd + c(q, qd) = the passive and applied moments, N m."""
+        self.data.qpos[:] = q
+        self.data.qvel[:] = qd
+        self.mujoco.mj_forward(self.model, self.data)
+        return np.array(self.data.qfrc_bias)
+
     def com_positions(self, q: ArrayLike) -> Array:
         """World positions of the bodies' COMs at ``q`` in limbsim's plane: (x, z, y), m."""
         self.data.qpos[:] = q
