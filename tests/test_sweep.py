@@ -173,7 +173,7 @@ CASES = [(55.0, 1.60, 0.4), (80.0, 1.80, 0.4), (70.0, 1.72, 1.0), (95.0, 1.90, 2
 def metric_runs():
     """Four pendulum runs of 10 s through the sweep's batch path, and the same single runs."""
     from limbsim.model.scenario import with_overrides
-    from limbsim.sweep import _batch_trajectories  # the batch path of compute_chunk
+    from limbsim.sweep.trajectories import _batch_trajectories  # the batch path of compute_chunk
 
     singles = [limbsim.run("knee-pendulum", [f"subject.mass_kg={m}", f"subject.height_m={h}",
                                              f"joints.knee.passive.c={c}"])

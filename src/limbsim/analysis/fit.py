@@ -437,7 +437,7 @@ def fit_pendulum(time_s: Sequence[float] | np.ndarray, knee_deg: Sequence[float]
 
     from limbsim.analysis.pendulum import check_trace, estimate_noise_deg, pendulum_metrics
     from limbsim.model.scenario import Scenario, load_scenario, scenario_from_dict, scenario_to_dict
-    from limbsim.sweep import Progress
+    from limbsim.sweep.progress import Progress
 
     t_start = time.perf_counter()
     t, y = check_trace(time_s, knee_deg)

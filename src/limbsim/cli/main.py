@@ -419,7 +419,7 @@ def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
 
 def _run_sweep(args: argparse.Namespace) -> int:
     """``limbsim sweep``: many runs of a scenario, their metrics to Parquet."""
-    from limbsim.sweep import cli_run
+    from limbsim.sweep.run import cli_run
 
     return cli_run(args)
 

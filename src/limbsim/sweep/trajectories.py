@@ -1,0 +1,197 @@
+"""Trajectories of a group of runs of one model: through the batch kernel
+(:class:`limbsim.sim.batch.Batch`, in memory-bounded sub-batches) or, for models without a batch
+path, one run at a time through :func:`limbsim.sim.simulation.run`; the input of the metrics."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from limbsim.errors import InputError
+from limbsim.sweep.plan import _ACTIVE_FIELDS, _PASSIVE_FIELDS, _batch_field, _set_values
+
+#: Bytes of trajectories (and of the arrays derived from them) held at once by one batch call;
+#: bounds the memory whatever the number of runs and the chunk size.
+MEMORY_BUDGET_BYTES = 256 * 2**20
+
+
+@dataclass
+class Trajectories:
+    """Saved trajectories of G runs of one model, the input of the metrics.
+
+    Attributes
+    ----------
+    t
+        (S,) saved times, s.
+    q_deg, qd_deg_s
+        (G, S, n) clinical joint angles (deg) and velocities (deg/s); a run that stopped early
+        repeats its last state.
+    torques
+        Term name -> (G, S, n) joint torques, N m: the terms of
+        :data:`~limbsim.sweep.metrics.TORQUE_TERMS` but ``net`` that the model has (a missing
+        term is zero).
+    status
+        (G,) status names.
+    joints
+        Joint names.
+    """
+
+    t: np.ndarray
+    q_deg: np.ndarray
+    qd_deg_s: np.ndarray
+    torques: dict[str, np.ndarray]
+    status: np.ndarray
+    joints: tuple[str, ...]
+
+
+def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndarray,
+                        threads: int | None) -> Iterator[tuple[np.ndarray, Trajectories]]:
+    """Run the rows of one model through :class:`Batch`, in memory-bounded sub-batches."""
+    from limbsim.model.scenario import resolved_passive
+    from limbsim.physics.forces import RAD2DEG
+    from limbsim.sim.batch import Batch, batch_torques
+
+    b = Batch.from_scenario(sc)
+    chain = b.chain
+    joints, n = chain.joints, chain.n
+    sim = sc.simulation
+    every = int(sim.save_every)
+    nsteps = int(round(sim.duration_s / sim.dt_s))
+    samples = nsteps // every + 1 + (1 if nsteps % every else 0)
+    per_run = samples * (b.nx + 12 * n) * 8
+    sub = max(1, min(len(rows), MEMORY_BUDGET_BYTES // per_run))
+    passive_sets = resolved_passive(sc)
+    fields = {key: _batch_field(key, joints) for key in params}
+    for start in range(0, len(rows), sub):
+        r = rows[start:start + sub]
+        G = len(r)
+        kw: dict[str, Any] = {"initial_deg": {}, "initial_vel_deg_s": {}, "passive": {},
+                              "active": {}}
+        P = np.repeat(b.P[None], G, axis=0)
+        D = np.repeat(b.D[None], G, axis=0)
+        mass = np.full(G, chain.subject.mass_kg)
+        height = np.full(G, chain.subject.height_m)
+        for key, spec in fields.items():
+            if spec is None:
+                continue
+            v = np.asarray(params[key][r], dtype=np.float64)
+            if spec[0] == "subject":
+                if spec[1] == "mass_kg":
+                    mass = v
+                else:
+                    height = v
+            elif spec[0] == "initial_deg":
+                kw["initial_deg"][spec[1]] = v
+            elif spec[0] == "initial_vel":
+                kw["initial_vel_deg_s"][spec[1]] = v
+            elif spec[0] == "passive":
+                j, name = joints.index(spec[1]), spec[2]
+                p = passive_sets[spec[1]]
+                deg_exponent = p is not None and p.exponent_unit == "deg"
+                if name in ("phi1_deg", "phi2_deg"):
+                    v, field_name = np.radians(v), name[:4]
+                else:
+                    field_name = name
+                    if name in ("k2", "k4") and deg_exponent:
+                        v = v * RAD2DEG
+                P[:, j, _PASSIVE_FIELDS.index(name)] = v
+                kw["passive"][(spec[1], field_name)] = v
+            else:
+                j, name = joints.index(spec[1]), _ACTIVE_FIELDS[spec[2]]
+                if spec[2] in ("offset_deg", "amplitude_deg", "phase_deg"):
+                    v = np.radians(v)
+                elif spec[2] == "frequency_hz":
+                    v = 2.0 * math.pi * v
+                D[:, j, list(_ACTIVE_FIELDS.values()).index(name)] = v
+                kw["active"][(spec[1], name)] = v
+        res = b.run(G, mass_kg=mass, height_m=height, solver=sim.integrator, dt=sim.dt_s,
+                    duration=sim.duration_s, keep="every", save_every=every,
+                    energy_check=sim.energy_check, workers=threads, **kw)
+        t_saved, status = res.t, res.status
+        fa = (mass / chain.subject.mass_kg) * (height / chain.subject.height_m) ** 2
+        fg = (mass / chain.subject.mass_kg) * (height / chain.subject.height_m)
+        q, qd = joint_state(b.km, res.states)
+        torques = batch_torques(b.km, res.t, res.states, fa, fg, P, D)
+        np.degrees(q, out=q)
+        np.degrees(qd, out=qd)
+        del res
+        yield r, Trajectories(t=t_saved, q_deg=q, qd_deg_s=qd, torques=torques,
+                              status=status, joints=joints)
+
+
+#: Runs of the one-at-a-time path held in memory at once (each keeps all its signals).
+SINGLE_BLOCK = 64
+
+
+def _single_trajectories(sc_dict: Mapping[str, Any], params: Mapping[str, np.ndarray],
+                         rows: np.ndarray) -> Iterator[tuple[np.ndarray, Trajectories]]:
+    """Run each row through :func:`limbsim.sim.simulation.run` (models without a batch path), in
+    blocks of :data:`SINGLE_BLOCK` runs."""
+    from limbsim.model.scenario import MODEL_JOINTS, scenario_from_dict
+    from limbsim.sim.simulation import run
+
+    joints = MODEL_JOINTS[str(sc_dict["model"])]
+    terms = {"passive": ("passive_elastic", "passive_damping"), "gravity": ("gravity",),
+             "active": ("active",), "coupled": ("coupled_passive",), "muscle": ("muscle",)}
+    for start in range(0, len(rows), SINGLE_BLOCK):
+        block = rows[start:start + SINGLE_BLOCK]
+        results: list[Any] = []
+        for row in block:
+            try:
+                sc = scenario_from_dict(_set_values(sc_dict, {k: v[row] for k, v in params.items()}))
+                results.append(run(sc, raise_on_divergence=False))
+            except InputError:
+                results.append(None)
+        good = [res for res in results if res is not None]
+        t = max((res.t for res in good), key=len) if good else np.zeros(1)
+        S, n, G = len(t), len(joints), len(block)
+        q = np.full((G, S, n), np.nan)
+        qd = np.full((G, S, n), np.nan)
+        present = {term for res in good for term, parts in terms.items() for j in joints
+                   for part in parts if f"{j}_{part}_torque_n_m" in res.columns}
+        torques = {term: np.zeros((G, S, n)) for term in terms if term in present}
+        status = np.empty(G, dtype=object)
+        for g, res in enumerate(results):
+            if res is None:
+                status[g] = "invalid"
+                continue
+            status[g] = res.status
+            for j, name in enumerate(joints):
+                for arr, col in ((q, f"{name}_deg"), (qd, f"{name}_vel_deg_s")):
+                    arr[g, :, j] = _pad(res[col], S)
+                for term, parts in terms.items():
+                    for part in parts if term in torques else ():
+                        col = f"{name}_{part}_torque_n_m"
+                        if col in res.columns:
+                            torques[term][g, :, j] += _pad(res[col], S)
+        yield block, Trajectories(t=t, q_deg=q, qd_deg_s=qd, torques=torques,
+                                  status=status.astype(str), joints=joints)
+
+
+def _pad(x: np.ndarray, n: int) -> np.ndarray:
+    """``x`` to length n, repeating its last value."""
+    return x[:n] if len(x) >= n else np.concatenate([x, np.full(n - len(x), x[-1])])
+
+
+
+def joint_state(km: tuple, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Clinical joint angles q_j = sigma_j (theta_j - theta_{j-1}) (theta_{-1} = the base angle)
+    and velocities of batch states (G, S, state), rad and rad/s, each (G, S, n)."""
+    n = km[2].shape[0]
+    sigma, base = np.asarray(km[4], dtype=float), float(km[5])
+    theta = states[:, :, :n]
+    thd = states[:, :, n:2 * n]
+    q = np.empty(theta.shape)
+    qd = np.empty(thd.shape)
+    np.subtract(theta[:, :, :1], base, out=q[:, :, :1])
+    np.subtract(theta[:, :, 1:], theta[:, :, :-1], out=q[:, :, 1:])
+    qd[:, :, :1] = thd[:, :, :1]
+    np.subtract(thd[:, :, 1:], thd[:, :, :-1], out=qd[:, :, 1:])
+    if np.any(sigma != 1.0):
+        q *= sigma
+        qd *= sigma
+    return q, qd
