@@ -433,7 +433,7 @@ def test_find_peaks_equals_scipy_on_noisy_and_flat_signals():
     """limbsim's own peak finder (it spares importing scipy.signal) picks scipy's peaks."""
     from scipy.signal import find_peaks as scipy_find_peaks
 
-    from limbsim.analysis.pendulum import find_peaks
+    from limbsim.analysis.pendulum_batch import find_peaks
 
     rng = np.random.default_rng(7)
     for trial in range(200):
@@ -444,3 +444,24 @@ def test_find_peaks_equals_scipy_on_noisy_and_flat_signals():
         for prominence in (0.0, 0.5, 2.0):
             expected, _ = scipy_find_peaks(y, prominence=prominence)
             np.testing.assert_array_equal(find_peaks(y, prominence), expected)
+
+
+def test_batch_peaks_are_each_traces_own():
+    """Many traces at once (the sweep's path): each trace's flexion and extension peaks are
+    scipy's peaks of that trace alone, within half a sample after the parabola refinement."""
+    from scipy.signal import find_peaks as scipy_find_peaks
+
+    from limbsim.analysis.pendulum_batch import pendulum_analysis
+
+    rng = np.random.default_rng(11)
+    y = np.cumsum(rng.normal(size=(40, 300)), axis=1)
+    y[::4] = np.round(y[::4])  # flat tops and plateaus
+    t = 5.0 + 0.01 * np.arange(300)
+    found = pendulum_analysis(t, y, np.gradient(y, 0.01, axis=1), min_peak_prominence_deg=1.0)
+    for r in range(y.shape[0]):
+        for peaks, sign in ((found.flexion, 1.0), (found.extension, -1.0)):
+            expected, _ = scipy_find_peaks(sign * y[r], prominence=1.0)
+            mine = peaks.run == r
+            np.testing.assert_allclose(peaks.time_s[mine], t[expected] - t[0], rtol=0,
+                                       atol=0.005 + 1e-12)
+            assert np.all(sign * peaks.deg[mine] >= sign * y[r, expected] - 1e-12)

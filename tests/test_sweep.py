@@ -14,18 +14,10 @@ import pytest
 
 import limbsim
 from limbsim.analysis.pendulum import pendulum_metrics
+from limbsim.analysis.pendulum_batch import PENDULUM_COLUMNS, pendulum_metrics_batch
 from limbsim.errors import InputError
 from limbsim.sim.batch import Batch, batch_torques
-from limbsim.sweep import (
-    PENDULUM_COLUMNS,
-    Progress,
-    compute_chunk,
-    load_spec,
-    part_path,
-    pendulum_metrics_batch,
-    read_sweep,
-    run_sweep,
-)
+from limbsim.sweep import Progress, compute_chunk, load_spec, part_path, read_sweep, run_sweep
 
 POPULATION = {
     "base": "knee-pendulum", "set": ["simulation.duration_s=2"], "seed": 7, "samples": 12,

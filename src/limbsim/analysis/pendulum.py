@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from limbsim.analysis.pendulum_batch import MIN_PEAK_PROMINENCE_DEG, pendulum_analysis, rest_angles
 from limbsim.errors import InputError
 
 if TYPE_CHECKING:
@@ -46,8 +47,6 @@ Array = NDArray[np.float64]
 
 #: Fewest samples a trace may have (a release, a peak either side and a tail).
 MIN_SAMPLES = 10
-#: Fraction of the trace's duration, at its end, whose mean is the resting angle.
-REST_FRACTION = 0.10
 #: Normal relaxation index of Bajd & Vodovnik (1984) [unverified], for R2n = RI / 1.6.
 NORMAL_RELAXATION_INDEX = 1.6
 #: A trace whose estimated white-noise level exceeds this (deg) is smoothed before peak finding.
@@ -316,88 +315,8 @@ def _savgol_window(dt: float, n: int) -> int:
     return w if w >= SMOOTH_POLYORDER + 2 else 0
 
 
-def find_peaks(y: ArrayLike, prominence: float) -> Array:
-    """Indices of the local maxima of ``y`` whose topographic prominence is at least
-    ``prominence``: the same peaks as ``scipy.signal.find_peaks(y, prominence=prominence)``
-    (tested), without importing scipy.signal (~0.8 s) for every pendulum run.
-
-    A maximum is a sample (or the middle of a flat run of samples) higher than both neighbours;
-    the ends are not peaks. Its prominence is its height above the higher of the lowest points
-    on either side before the signal rises above the peak again (or reaches an end)."""
-    x = np.asarray(y, dtype=np.float64)
-    n = x.shape[0]
-    if n < 3:
-        return np.empty(0, dtype=np.intp)
-    # runs of equal samples: a run higher than both neighbouring runs, not touching an end
-    starts = np.concatenate(([0], np.flatnonzero(np.diff(x) != 0.0) + 1))
-    ends = np.concatenate((starts[1:] - 1, [n - 1]))
-    v = x[starts]
-    inner = np.arange(1, v.shape[0] - 1)
-    top = inner[(v[inner - 1] < v[inner]) & (v[inner + 1] < v[inner])]
-    keep = []
-    for k in top:
-        p = (int(starts[k]) + int(ends[k])) // 2
-        height = x[p]
-        higher_left = np.flatnonzero(x[:p] > height)
-        lo = int(higher_left[-1]) + 1 if higher_left.size else 0
-        higher_right = np.flatnonzero(x[p:] > height)
-        hi = p + int(higher_right[0]) if higher_right.size else n
-        if height - max(x[lo:p + 1].min(), x[p:hi].min()) >= prominence:
-            keep.append(p)
-    return np.array(keep, dtype=np.intp)
-
-
-def _refine_peak(y: Array, i: int) -> tuple[float, float]:
-    """Sub-sample (offset in samples, value) of the extremum at ``i`` by a parabola through
-    samples i-1, i, i+1."""
-    if i <= 0 or i >= y.shape[0] - 1:
-        return 0.0, float(y[i])
-    ym, y0, yp = float(y[i - 1]), float(y[i]), float(y[i + 1])
-    curv = ym - 2.0 * y0 + yp
-    if curv == 0.0:
-        return 0.0, y0
-    off = 0.5 * (ym - yp) / curv
-    off = max(-0.5, min(0.5, off))
-    return off, y0 - 0.25 * (ym - yp) * off
-
-
-def _peaks(t: Array, y: Array, prominence: float, sign: float) -> tuple[Array, Array]:
-    """Times and values of the maxima (sign = 1) or minima (sign = -1) of ``y``."""
-    idx = find_peaks(sign * y, prominence)
-    dt = float(t[1] - t[0])
-    times, values = np.empty(idx.shape[0]), np.empty(idx.shape[0])
-    for k, i in enumerate(idx):
-        off, v = _refine_peak(y, int(i))
-        times[k], values[k] = t[i] + off * dt, v
-    return times, values
-
-
-def _log_decrement(amplitudes: Array) -> tuple[float | None, tuple[float, ...]]:
-    """(delta, per-pair decrements) from successive peak amplitudes about the rest angle."""
-    a = np.asarray(amplitudes, dtype=np.float64)
-    # Only the leading run of positive amplitudes: a peak below the rest angle ends the decay.
-    stop = int(np.argmax(a <= 0.0)) if (a <= 0.0).any() else a.shape[0]
-    a = a[:stop]
-    if a.shape[0] < 2:
-        return None, ()
-    pairs = tuple(float(math.log(a[i] / a[i + 1])) for i in range(a.shape[0] - 1))
-    k = np.arange(a.shape[0], dtype=np.float64)
-    w = a**2
-    kbar = float(np.sum(w * k) / np.sum(w))
-    lbar = float(np.sum(w * np.log(a)) / np.sum(w))
-    slope = float(np.sum(w * (k - kbar) * (np.log(a) - lbar)) / np.sum(w * (k - kbar) ** 2))
-    return -slope, pairs
-
-
-def _first_after(times: Array, values: Array, after: float) -> tuple[float | None, float | None]:
-    sel = np.flatnonzero(times > after)
-    if sel.size == 0:
-        return None, None
-    return float(values[sel[0]]), float(times[sel[0]])
-
-
 def pendulum_metrics(time_s: ArrayLike, knee_deg: ArrayLike, *, rest_deg: float | None = None,
-                     min_peak_prominence_deg: float = 0.5) -> PendulumMetrics:
+                     min_peak_prominence_deg: float = MIN_PEAK_PROMINENCE_DEG) -> PendulumMetrics:
     """Pendulum-test metrics of a knee-angle trace (literature.md section 3).
 
     Parameters
@@ -439,7 +358,9 @@ def pendulum_metrics(time_s: ArrayLike, knee_deg: ArrayLike, *, rest_deg: float 
     is smoothed by a zero-phase Savitzky-Golay filter (quintic, window ``SMOOTH_WINDOW_S`` = 0.25 s
     converted to an odd number of samples at the sampling rate), which also gives the velocity;
     otherwise the velocity is the central difference; (4) maxima and minima are found by
-    prominence and refined to sub-sample accuracy with a parabola through three samples.
+    prominence and refined to sub-sample accuracy with a parabola through three samples, and the
+    metrics follow, by :func:`limbsim.analysis.pendulum_batch.pendulum_analysis` (the vectorised
+    definitions the sweep uses too) on this one trace.
 
     Raises
     ------
@@ -470,80 +391,48 @@ def pendulum_metrics(time_s: ArrayLike, knee_deg: ArrayLike, *, rest_deg: float 
         residual_noise = noise
     prominence = max(prominence_min, PROMINENCE_NOISE_FACTOR * residual_noise)
 
-    t0 = float(t[0])
-    start = float(y[0])
-    if rest_value is None:
-        tail = t >= t[-1] - REST_FRACTION * (t[-1] - t0)
-        rest = float(np.mean(y_raw[tail]))
-    else:
-        rest = rest_value
-
-    ft, fv = _peaks(t, y, prominence, 1.0)
-    et, ev = _peaks(t, y, prominence, -1.0)
-    ft, et = ft - t0, et - t0
-
-    from_extension = start <= rest
-    if from_extension:
-        f1, f1_t = (float(fv[0]), float(ft[0])) if ft.size else (None, None)
-        e1, e1_t = _first_after(et, ev, f1_t) if f1_t is not None else (None, None)
-        swing_peak = f1
-    else:
-        e1, e1_t = (float(ev[0]), float(et[0])) if et.size else (None, None)
-        f1, f1_t = _first_after(ft, fv, e1_t) if e1_t is not None else (None, None)
-        swing_peak = e1
-
-    plateau = abs(start - rest)
-    f1amp = abs(swing_peak - start) if swing_peak is not None else None
-    ri = f1amp / plateau if (f1amp is not None and plateau > 0.0) else None
-
-    periods = tuple(float(x) for x in np.diff(ft))
-    ext_periods = tuple(float(x) for x in np.diff(et))
-    all_t = np.sort(np.concatenate([ft, et]))
-    half = tuple(float(x) for x in np.diff(all_t))
-    if periods or ext_periods:
-        td: float | None = float(np.median(periods + ext_periods))
-    elif half:
-        td = 2.0 * float(np.median(half))
-    else:
-        td = None
-
-    # The decay is read from the flexion peaks from F1 on (any maximum before F1 belongs to a
-    # release from a flexed start and comes before the first full swing).
-    decay = fv[ft >= f1_t] - rest if f1_t is not None else np.empty(0)
-    delta, pairs = _log_decrement(decay)
-    zeta = delta / math.sqrt(4.0 * math.pi**2 + delta**2) if delta is not None else None
-
+    rest = rest_value if rest_value is not None else float(rest_angles(t, y_raw[None])[0])
+    found = pendulum_analysis(t, y[None], vel[None], rest_deg=rest,
+                              min_peak_prominence_deg=prominence)
+    m = {name: float(x[0]) for name, x in found.columns.items()}
+    ft, fv = found.flexion.time_s, found.flexion.deg
+    et, ev = found.extension.time_s, found.extension.deg
+    decay = fv[found.decay] - rest
+    pairs = tuple(math.log(decay[i] / decay[i + 1]) for i in range(decay.shape[0] - 1))
+    ri, delta, zeta = _defined(m["relaxation_index"]), _defined(m["log_decrement"]), _defined(
+        m["damping_ratio"])
+    td = _defined(m["damped_period_s"])
     fd = 1.0 / td if td else None
     fn = fd / math.sqrt(1.0 - zeta**2) if (fd is not None and zeta is not None and zeta < 1) else None
     return PendulumMetrics(
-        release_time_s=t0,
-        start_deg=start,
+        release_time_s=float(t[0]),
+        start_deg=m["start_deg"],
         rest_deg=rest,
         rest_given=rest_value is not None,
-        first_flexion_peak_deg=f1,
-        first_flexion_peak_time_s=f1_t,
-        first_extension_peak_deg=e1,
-        first_extension_peak_time_s=e1_t,
-        first_swing_amplitude_deg=f1amp,
-        plateau_deg=plateau,
+        first_flexion_peak_deg=_defined(m["first_flexion_peak_deg"]),
+        first_flexion_peak_time_s=_defined(m["first_flexion_peak_time_s"]),
+        first_extension_peak_deg=_defined(m["first_extension_peak_deg"]),
+        first_extension_peak_time_s=_defined(m["first_extension_peak_time_s"]),
+        first_swing_amplitude_deg=_defined(m["first_swing_amplitude_deg"]),
+        plateau_deg=m["plateau_deg"],
         relaxation_index=ri,
         r2n=ri / NORMAL_RELAXATION_INDEX if ri is not None else None,
-        flexion_peak_times_s=tuple(float(x) for x in ft),
-        flexion_peaks_deg=tuple(float(x) for x in fv),
-        extension_peak_times_s=tuple(float(x) for x in et),
-        extension_peaks_deg=tuple(float(x) for x in ev),
-        periods_s=periods,
-        extension_periods_s=ext_periods,
-        half_periods_s=half,
+        flexion_peak_times_s=_floats(ft),
+        flexion_peaks_deg=_floats(fv),
+        extension_peak_times_s=_floats(et),
+        extension_peaks_deg=_floats(ev),
+        periods_s=_floats(found.flexion.intervals()[1]),
+        extension_periods_s=_floats(found.extension.intervals()[1]),
+        half_periods_s=_floats(found.swings.intervals()[1]),
         damped_period_s=td,
         damped_frequency_hz=fd,
         damped_angular_frequency_rad_s=2.0 * math.pi * fd if fd is not None else None,
         undamped_frequency_hz=fn,
         number_of_oscillations=int(ft.size),
         number_of_swings=int(ft.size + et.size),
-        oscillation_duration_s=float(all_t[-1]) if all_t.size else None,
-        peak_flexion_velocity_deg_s=float(np.max(vel)),
-        peak_extension_velocity_deg_s=float(np.min(vel)),
+        oscillation_duration_s=float(found.swings.time_s.max()) if found.swings.run.size else None,
+        peak_flexion_velocity_deg_s=m["peak_flexion_velocity_deg_s"],
+        peak_extension_velocity_deg_s=m["peak_extension_velocity_deg_s"],
         log_decrement=delta,
         log_decrements=pairs,
         damping_ratio=zeta,
@@ -553,6 +442,15 @@ def pendulum_metrics(time_s: ArrayLike, knee_deg: ArrayLike, *, rest_deg: float 
         peak_prominence_deg=prominence,
         sample_rate_hz=1.0 / dt,
     )
+
+
+def _defined(x: float) -> float | None:
+    """A metric, or None where the trace does not define it (NaN)."""
+    return None if math.isnan(x) else x
+
+
+def _floats(x: Array) -> tuple[float, ...]:
+    return tuple(float(v) for v in x)
 
 
 # -- files ----------------------------------------------------------------------------------

@@ -99,7 +99,9 @@ scipy call (see :func:`pendulum_metrics_batch` and :func:`settle_times` with num
 - ``final_state``: ``final_<joint>_deg``, ``final_<joint>_vel_deg_s`` (for a run that stopped
   early: the last good state);
 - ``pendulum`` (the seated knee without a muscle): ``pendulum_<name>`` for the names of
-  :data:`PENDULUM_COLUMNS`, defined as in :func:`limbsim.analysis.pendulum.pendulum_metrics`;
+  :data:`PENDULUM_COLUMNS`, by the code of :func:`limbsim.analysis.pendulum.pendulum_metrics`
+  (:mod:`limbsim.analysis.pendulum_batch`) on the saved samples as they are (noise-free: not
+  smoothed), with the model's exact velocity for the peak velocities;
 - ``peak_torques``: ``peak_<joint>_<term>_torque_n_m`` = max over the saved samples of |tau| for
   the terms passive (elastic + damping), gravity, active (PD, when the scenario has one),
   coupled (Riener & Edrich), muscle (when present) and net (their sum);
@@ -122,9 +124,10 @@ chunk: :mod:`~limbsim.sweep.trajectories` then :mod:`~limbsim.sweep.metrics`),
 :mod:`~limbsim.sweep.cluster` (dask.distributed).
 """
 
+from limbsim.analysis.pendulum_batch import PENDULUM_COLUMNS, pendulum_metrics_batch
 from limbsim.sweep.compute import compute_chunk
 from limbsim.sweep.distributions import Distribution
-from limbsim.sweep.metrics import METRICS, PENDULUM_COLUMNS, pendulum_metrics_batch, settle_times
+from limbsim.sweep.metrics import METRICS, settle_times
 from limbsim.sweep.plan import SweepPlan
 from limbsim.sweep.progress import Progress
 from limbsim.sweep.run import SweepReport, run_sweep

@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from limbsim.analysis.pendulum_batch import PENDULUM_COLUMNS
 from limbsim.errors import InputError
 from limbsim.sweep.distributions import Distribution, _column_array
-from limbsim.sweep.metrics import PENDULUM_COLUMNS
 
 _PASSIVE_FIELDS = ("c", "k1", "k2", "k3", "k4", "phi1_deg", "phi2_deg")
 _ACTIVE_FIELDS = {"kp": "kp", "kd": "kd", "offset_deg": "offset", "amplitude_deg": "amplitude",
