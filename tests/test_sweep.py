@@ -14,18 +14,10 @@ import pytest
 
 import limbsim
 from limbsim.analysis.pendulum import pendulum_metrics
+from limbsim.analysis.pendulum_batch import PENDULUM_COLUMNS, pendulum_metrics_batch
 from limbsim.errors import InputError
 from limbsim.sim.batch import Batch, batch_torques
-from limbsim.sweep import (
-    PENDULUM_COLUMNS,
-    Progress,
-    compute_chunk,
-    load_spec,
-    part_path,
-    pendulum_metrics_batch,
-    read_sweep,
-    run_sweep,
-)
+from limbsim.sweep import Progress, compute_chunk, load_spec, part_path, read_sweep, run_sweep
 
 POPULATION = {
     "base": "knee-pendulum", "set": ["simulation.duration_s=2"], "seed": 7, "samples": 12,
@@ -173,7 +165,7 @@ CASES = [(55.0, 1.60, 0.4), (80.0, 1.80, 0.4), (70.0, 1.72, 1.0), (95.0, 1.90, 2
 def metric_runs():
     """Four pendulum runs of 10 s through the sweep's batch path, and the same single runs."""
     from limbsim.model.scenario import with_overrides
-    from limbsim.sweep import _batch_trajectories  # the batch path of compute_chunk
+    from limbsim.sweep.trajectories import _batch_trajectories  # the batch path of compute_chunk
 
     singles = [limbsim.run("knee-pendulum", [f"subject.mass_kg={m}", f"subject.height_m={h}",
                                              f"joints.knee.passive.c={c}"])
