@@ -43,10 +43,23 @@ Layout, with defaults (angles in degrees at the edges, SI inside the simulator):
     phase_deg = 0.0
     torque_limit_n_m = 50.0         # optional; omitted = no limit (saturation is recorded)
 
+    [joints.knee.tone]              # optional: a constant baseline torque (muscle tone), N m,
+    torque_n_m = -3.0               # positive towards flexion; -200 to 200 (its work: tone_work_j)
+                                    # (generated from limbsim.physics.terms.tone's declaration)
+
     [coupled_passive]               # optional
     model = "none"                  # none | riener-edrich-1999 (leg and knee models)
     hip_deg = 90.0                  # fixed angles for joints the model lacks
     ankle_deg = 0.0                 # (seated knee: hip 90, ankle 0)
+
+    [muscle]                        # optional: one stimulated muscle (keys: MuscleConfig), and
+    [stimulation]                   # its stimulus (profile step | ramp | trapezoid | csv | pid)
+
+    [[muscles]]                     # or several muscles, each with its own channel (not with
+    name = "quadriceps"             # [muscle]); states and columns are prefixed with the name
+    joint = "knee"                  # (quadriceps_activation, quadriceps_muscle_force_n)
+    [muscles.stimulation]
+    profile = "step"
 
     [simulation]
     duration_s = 10.0
@@ -67,7 +80,7 @@ typo (dt 1e-9) cannot hang a machine. The seated knee model's angle is restricte
 simulate (the shank would pass through the thigh). Multi-joint models only check that angles are
 within one turn (-180 to 180 deg).
 
-Built-in scenarios (``src/limbsim/scenarios/<name>.toml``; each file's header says its source and
+Built-in scenarios (``src/limbsim/model/scenarios/<name>.toml``; each file's header says its source and
 choices):
 
 ========================== ===== ======================================================================
