@@ -117,13 +117,16 @@ def test_builtin_choices() -> None:
 
 
 def test_model_joints_match_the_chains() -> None:
-    from limbsim.model import chain as model
+    """MODEL_JOINTS (one list, limbsim.model.chain's) is what the built models carry."""
+    from limbsim.model.chain import build_model
+    from limbsim.model.subject import Subject
 
     for kind, joints in MODEL_JOINTS.items():
+        built = build_model(kind, Subject(70.0, 1.72))
         if kind == "knee-spherical":
-            assert joints == ("theta", "phi")  # model.SphericalKnee's coordinates
+            assert joints == ("theta", "phi")  # SphericalKnee's coordinates
             continue
-        assert model._JOINTS[kind] == joints
+        assert built.joints == joints
 
 
 # -- round trip -----------------------------------------------------------------------------

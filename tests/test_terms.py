@@ -36,8 +36,15 @@ def _merge(base: dict, extra: dict) -> dict:
 
 
 def test_the_registry_finds_every_term_module_in_summation_order() -> None:
+    import pkgutil
+
+    import limbsim.physics.terms as package
+
+    modules = {m.name for m in pkgutil.iter_modules(package.__path__)} - {"base"}
+    assert {type(t).__module__.rsplit(".", 1)[1] for t in TERMS} == modules
     names = [t.name for t in TERMS]
-    assert names == ["passive", "active", "coupled", "muscle", "tone"]
+    assert len(set(names)) == len(names)
+    assert {"passive", "active", "coupled", "muscle"} <= set(names)
     assert [t.order for t in TERMS] == sorted(t.order for t in TERMS)
     assert all(t.example for t in TERMS), "every term declares an example that switches it on"
 
@@ -68,6 +75,9 @@ def test_every_term_reaches_columns_energy_account_and_schema(term) -> None:
         assert (label in res.columns) == kept, label
         if kept:
             assert np.all(np.isfinite(res[label]))
+    # the joint moments it declares (for figures and sweeps) are among its columns
+    for signal, _ in term.moments:
+        assert f"knee_{signal}" in res.columns, signal
     # its states and its energy slot are in the layout and the columns
     layout = StateLayout.of(structure, tuple(s.name for s in chain.segments), tuple(names))
     for e in layout.entries:

@@ -111,6 +111,7 @@ def simulate_payload(data: Any, max_samples: int = DEFAULT_MAX_SAMPLES,
         An invalid scenario or one over the budgets.
     """
     from limbsim.io.outputs import analyse
+    from limbsim.physics.terms import MOMENTS
     from limbsim.sim.simulation import run
 
     t0 = time.perf_counter()
@@ -134,6 +135,7 @@ def simulate_payload(data: Any, max_samples: int = DEFAULT_MAX_SAMPLES,
                     "stride": int(idx[1] - idx[0]) if idx.shape[0] > 1 else 1,
                     "max_samples": max_samples},
         "columns": columns,
+        "moments": [(signal, label) for _, signal, label in MOMENTS],
         "geometry": geometry(sc, result, idx, encoding),
         "summary": result.summary(),
     }

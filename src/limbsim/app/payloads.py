@@ -101,6 +101,9 @@ class SimulateResponse(BaseModel):
     samples: Samples
     columns: dict[str, str | list[float | None]] = Field(
         description="Column name (unit in the name, as in trajectory.csv) -> series.")
+    moments: list[tuple[str, str]] = Field(
+        description="(column suffix, label) of every joint-moment term, in summation order, "
+                    "then gravity and net: the columns <joint>_<suffix> a run may have.")
     geometry: dict[str, Any] = Field(
         description="form 'chain': segments (name, length_m, com_m, com_offset_m, mass_kg), "
                     "base_rad, sigma, segment_angles_rad (one series per segment), mass_matrix "

@@ -35,10 +35,16 @@ from limbsim.physics import dynamics
 STANDARD_GRAVITY = 9.81
 
 #: Model kinds, as named on the command line.
-KINDS = ("knee", "knee-spherical", "arm", "leg")
+#: Every model kind and its joints (coordinates), proximal to distal: the one list of both.
+MODEL_JOINTS: dict[str, tuple[str, ...]] = {
+    "knee": ("knee",),
+    "knee-spherical": ("theta", "phi"),
+    "arm": ("shoulder", "elbow", "wrist"),
+    "leg": ("hip", "knee", "ankle"),
+}
+KINDS = tuple(MODEL_JOINTS)
 
 _LIMB_OF = {"arm": "arm", "leg": "leg", "knee": "knee", "knee-spherical": "knee"}
-_JOINTS = {"arm": ("shoulder", "elbow", "wrist"), "leg": ("hip", "knee", "ankle"), "knee": ("knee",)}
 _SIGMA = {"arm": (1.0, 1.0, 1.0), "leg": (1.0, -1.0, 1.0), "knee": (-1.0,)}
 _BASE = {"arm": 0.0, "leg": 0.0, "knee": math.pi / 2.0}
 
@@ -226,12 +232,12 @@ def check_gravity(g: float) -> float:
 def build_chain(kind: str, subject: Subject, table: str = "winter",
                 gravity_m_s2: float = STANDARD_GRAVITY) -> Chain:
     """The ``arm``, ``leg`` or seated ``knee`` chain of ``subject`` from ``table``."""
-    if kind not in _JOINTS:
+    if kind not in MODEL_JOINTS or kind == "knee-spherical":
         raise InputError("model", kind, "arm, leg, knee (knee-spherical: build_spherical_knee)")
     g = check_gravity(gravity_m_s2)
     segs = segments(table, kind, subject)
     A, B, Gs, Gk = chain_constants(segs, g)
-    return Chain(kind=kind, table=table, subject=subject, segments=segs, joints=_JOINTS[kind],
+    return Chain(kind=kind, table=table, subject=subject, segments=segs, joints=MODEL_JOINTS[kind],
                  gravity_m_s2=g, sigma=_frozen(np.array(_SIGMA[kind])), base_rad=_BASE[kind],
                  A=_frozen(A), B=_frozen(B), Gs=_frozen(Gs), Gk=_frozen(Gk))
 

@@ -6,6 +6,9 @@ which also holds the compiled row layouts these classes fill (``M_*`` and ``S_*`
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from typing import Any
+
 import numpy as np
 
 from limbsim.physics.terms.muscle import (
@@ -54,100 +57,101 @@ from limbsim.physics.terms.muscle import (
     STIM_ROW,
 )
 
-#: Activation time constants (rise, fall), s: the course's and OpenSim gait2392's.
-ACTIVATION_PRESETS = {"course": (0.100, 0.150), "opensim": (0.010, 0.040)}
-
 
 def _deg(x: float) -> float:
     return float(np.radians(x))
 
 
+#: Activation time constants (rise, fall), s: the course's and OpenSim gait2392's.
+ACTIVATION_PRESETS = {"course": (0.100, 0.150), "opensim": (0.010, 0.040)}
+
+
+def _key(default: Any, allowed: str, description: str, **constraints: Any) -> Any:
+    """A muscle field: its default, its allowed values in words and as pydantic constraints
+    (``gt``, ``ge``, ``lt``, ``le``, ``choices``), and its meaning; the scenario's ``[muscle]``
+    table is generated from these (:mod:`limbsim.model.scenario`)."""
+    return field(default=default, metadata={"allowed": allowed, "description": description,
+                                            **constraints})
+
+
+@dataclass(frozen=True, kw_only=True)
 class Muscle:
     """A Hill-type muscle on one joint, SI units; defaults are the course's quadriceps.
 
-    Parameters (keyword only; see :mod:`limbsim.physics.terms.muscle` for the models)
-    ----------
-    name : str
-        The muscle's name: its states and, in a model with several muscles, its columns are
-        prefixed with it (``quadriceps_activation``).
-    joint : str
-        Joint it spans (``knee``).
-    direction : float
-        -1 for an extensor (the quadriceps), +1 for a flexor.
-    fmax_n : float
-        Maximum isometric force, N (course 1800 N).
-    optimal_fiber_length_m : float
-        l_opt, m (0.087 m: gait2392 vasti, the course gives none).
-    vmax_m_s : float
-        Maximum shortening velocity, m/s (10 l_opt/s as in gait2392).
-    optimal_angle_deg : float
-        Joint angle at which the fiber is at l_opt (60 deg: knee-extensor torque peaks at 60-70 deg
-        of flexion).
-    force_length : str
-        ``parabola`` (course), ``gaussian`` (Thelen 2003) or ``geyer`` (Geyer & Herr 2010).
-    force_length_width : float or None
-        w of the parabola (0.5), gamma of the gaussian (0.5) or w of Geyer's curve (0.56).
-    fv_curvature, fv_eccentric_max : float
-        K of the concentric hyperbola (course 2.5) and N, the eccentric force asymptote (1.5).
-    moment_arm : str
-        ``constant`` or ``geyer``; ``moment_arm_m`` its r0 (0.04 m; Geyer 0.06 m), ``phi_max_deg``
-        Geyer's angle of maximum moment arm (165 deg inner angle), ``rho`` the fiber/tendon
-        length factor (1; Geyer 0.7).
-    recruitment : str
-        ``tanh`` (course) or ``linear`` (Veltink 1992) with ``threshold``, ``saturation`` in s.
-    activation : str
-        ``course`` (t_r 100 ms, t_f 150 ms) or ``opensim`` (10 ms, 40 ms); or give
-        ``t_rise_s``, ``t_fall_s``.
-    parallel_elastic : bool
-        Add Thelen's passive parallel element (k_PE 4, e0 0.6).
-    fatigue : bool
-        Riener & Veltink (1998) fitness with ``fitness_min`` 0.2, ``t_fatigue_s`` 30, ``t_recovery_s`` 50.
+    The one declaration of a muscle's parameters: the scenario's ``[muscle]`` and
+    ``[[muscles]]`` tables are generated from its fields (names, defaults, allowed ranges,
+    meanings) and :meth:`row` writes the compiled row. Fields left None take their model's
+    default (see :meth:`__post_init__`). The models are in :mod:`limbsim.physics.terms.muscle`.
     """
 
-    def __init__(self, *, name: str = "muscle", joint: str = "knee", direction: float = -1.0,
-                 fmax_n: float = 1800.0,
-                 optimal_fiber_length_m: float = 0.087, vmax_m_s: float | None = None,
-                 optimal_angle_deg: float = 60.0, force_length: str = "parabola",
-                 force_length_width: float | None = None, fv_curvature: float = 2.5,
-                 fv_eccentric_max: float = 1.5, moment_arm: str = "constant",
-                 moment_arm_m: float | None = None, phi_max_deg: float = 165.0,
-                 rho: float | None = None, recruitment: str = "tanh", threshold: float = 0.1,
-                 saturation: float = 0.9, activation: str = "course",
-                 t_rise_s: float | None = None, t_fall_s: float | None = None,
-                 parallel_elastic: bool = False, k_pe: float = 4.0, strain_pe: float = 0.6,
-                 fatigue: bool = False, fitness_min: float = 0.2, t_fatigue_s: float = 30.0,
-                 t_recovery_s: float = 50.0) -> None:
-        self.name = name
-        self.joint = joint
-        self.direction = direction
-        self.fmax_n = fmax_n
-        self.optimal_fiber_length_m = optimal_fiber_length_m
-        self.vmax_m_s = 10.0 * optimal_fiber_length_m if vmax_m_s is None else vmax_m_s
-        self.optimal_angle_deg = optimal_angle_deg
-        self.force_length = force_length
-        default_w = {"parabola": 0.5, "gaussian": 0.5, "geyer": 0.56}.get(force_length, 0.5)
-        self.force_length_width = default_w if force_length_width is None else force_length_width
-        self.fv_curvature = fv_curvature
-        self.fv_eccentric_max = fv_eccentric_max
-        self.moment_arm = moment_arm
-        geyer = moment_arm == "geyer"
-        self.moment_arm_m = (0.06 if geyer else 0.04) if moment_arm_m is None else moment_arm_m
-        self.phi_max_deg = phi_max_deg
-        self.rho = (0.7 if geyer else 1.0) if rho is None else rho
-        self.recruitment = recruitment
-        self.threshold = threshold
-        self.saturation = saturation
-        t_r, t_f = ACTIVATION_PRESETS[activation]
-        self.activation = activation
-        self.t_rise_s = t_r if t_rise_s is None else t_rise_s
-        self.t_fall_s = t_f if t_fall_s is None else t_fall_s
-        self.parallel_elastic = parallel_elastic
-        self.k_pe = k_pe
-        self.strain_pe = strain_pe
-        self.fatigue = fatigue
-        self.fitness_min = fitness_min
-        self.t_fatigue_s = t_fatigue_s
-        self.t_recovery_s = t_recovery_s
+    name: str = _key("muscle", "a name of letters, digits and _ (e.g. quadriceps)",
+                     "Muscle name: prefixes its states (and columns, among several muscles).",
+                     pattern=r"^[a-z][a-z0-9_]*$")
+    joint: str = _key("knee", "a joint of the model", "Joint spanned.")
+    direction: float = _key(-1, "-1 (extensor) or 1 (flexor)", "Sign of the muscle's joint moment.",
+                            choices=(-1, 1))
+    fmax_n: float = _key(1800.0, "0 < fmax_n <= 20000 N",
+                         "Maximum isometric force, N (course 1800 N).", gt=0.0, le=20000.0)
+    optimal_fiber_length_m: float = _key(0.087, "0 to 0.5 m",
+                                         "Optimal fiber length l_opt, m (gait2392 vasti).",
+                                         gt=0.0, le=0.5)
+    vmax_m_s: float | None = _key(None, "0 to 20 m/s (default 10 l_opt/s)",
+                                  "Maximum shortening velocity, m/s.", gt=0.0, le=20.0)
+    optimal_angle_deg: float = _key(60.0, "-30 to 180 deg",
+                                    "Joint angle where the fiber is at l_opt, deg.",
+                                    ge=-30.0, le=180.0)
+    force_length: str = _key("parabola", "parabola, gaussian or geyer", "Force-length curve.",
+                             choices=FL_KINDS)
+    force_length_width: float | None = _key(
+        None, "0 to 5", "Width of the force-length curve (0.5 parabola and gaussian, 0.56 geyer).",
+        gt=0.0, le=5.0)
+    fv_curvature: float = _key(2.5, "0 to 20", "K of the concentric hyperbola (course 2.5).",
+                               gt=0.0, le=20.0)
+    fv_eccentric_max: float = _key(1.5, "1 to 3", "Eccentric force asymptote N.", ge=1.0, le=3.0)
+    moment_arm: str = _key("constant", "constant or geyer", "Moment-arm model.", choices=ARM_KINDS)
+    moment_arm_m: float | None = _key(None, "0 to 0.2 m", "r0, m (0.04 constant, 0.06 geyer).",
+                                      gt=0.0, le=0.2)
+    phi_max_deg: float = _key(165.0, "0 to 360 deg",
+                              "Geyer's inner angle of maximum moment arm, deg.", ge=0.0, le=360.0)
+    rho: float | None = _key(None, "0 < rho <= 1",
+                             "Fiber/tendon length factor (1 constant, 0.7 geyer).", gt=0.0, le=1.0)
+    recruitment: str = _key("tanh", "tanh or linear", "Recruitment curve.",
+                            choices=RECRUITMENT_KINDS)
+    threshold: float = _key(0.1, "0 <= threshold < 1",
+                            "Linear recruitment threshold (stimulus units).", ge=0.0, lt=1.0)
+    saturation: float = _key(0.9, "threshold < saturation <= 1",
+                             "Linear recruitment saturation (stimulus units).", gt=0.0, le=1.0)
+    activation: str = _key("course", "course or opensim", "Activation time-constant preset.",
+                           choices=tuple(ACTIVATION_PRESETS))
+    t_rise_s: float | None = _key(None, "0 to 2 s", "Activation time constant t_r, s.",
+                                  gt=0.0, le=2.0)
+    t_fall_s: float | None = _key(None, "0 to 2 s", "Deactivation time constant t_f, s.",
+                                  gt=0.0, le=2.0)
+    parallel_elastic: bool = _key(False, "true or false",
+                                  "Add Thelen's (2003) passive parallel element.")
+    k_pe: float = _key(4.0, "0 to 20", "Exponential shape k_PE of the parallel element.",
+                       gt=0.0, le=20.0)
+    strain_pe: float = _key(0.6, "0 to 2", "Strain e0 of the parallel element at Fmax.",
+                            gt=0.0, le=2.0)
+    fatigue: bool = _key(False, "true or false", "Riener & Veltink (1998) fatigue.")
+    fitness_min: float = _key(0.2, "0 to 1", "mu_min.", ge=0.0, lt=1.0)
+    t_fatigue_s: float = _key(30.0, "> 0 s", "T_fat, s.", gt=0.0)
+    t_recovery_s: float = _key(50.0, "> 0 s", "T_rec, s.", gt=0.0)
+
+    def __post_init__(self) -> None:
+        """Fill the fields left None with their model's default: v_max = 10 l_opt/s, the curve's
+        own width, Geyer's r0 = 0.06 m and rho = 0.7 (else 0.04 m and 1), the activation
+        preset's time constants."""
+        geyer = self.moment_arm == "geyer"
+        t_r, t_f = ACTIVATION_PRESETS[self.activation]
+        for key, value in (
+                ("vmax_m_s", 10.0 * self.optimal_fiber_length_m),
+                ("force_length_width", {"parabola": 0.5, "gaussian": 0.5, "geyer": 0.56}.get(
+                    self.force_length, 0.5)),
+                ("moment_arm_m", 0.06 if geyer else 0.04), ("rho", 0.7 if geyer else 1.0),
+                ("t_rise_s", t_r), ("t_fall_s", t_f)):
+            if getattr(self, key) is None:
+                object.__setattr__(self, key, value)
 
     def row(self, joint_index: int) -> np.ndarray:
         """The kernel's muscle row (layout M_*)."""

@@ -55,6 +55,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from limbsim.physics.terms import coupled
+
 ExponentUnit = Literal["rad", "deg"]
 
 #: Units the exponent of a passive set may be evaluated in.
@@ -62,7 +64,7 @@ EXPONENT_UNITS: tuple[str, ...] = ("rad", "deg")
 
 #: Names of the coupled (multi-joint) passive models a scenario's ``[coupled_passive] model``
 #: may name. ``"none"`` switches coupling off.
-COUPLED_PASSIVE_MODELS: tuple[str, ...] = ("none", "riener-edrich-1999")
+COUPLED_PASSIVE_MODELS: tuple[str, ...] = coupled.MODELS
 
 
 @dataclass(frozen=True)

@@ -114,7 +114,7 @@ import tomllib
 from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, get_args, get_origin
+from typing import TYPE_CHECKING, Any, Literal, get_args, get_origin, get_type_hints
 
 import tomli_w
 from pydantic import (
@@ -130,19 +130,12 @@ from pydantic.fields import FieldInfo
 
 from limbsim.errors import InputError
 from limbsim.model import anthropometry
+from limbsim.model.chain import MODEL_JOINTS
 from limbsim.model.passive_sets import COUPLED_PASSIVE_MODELS, PASSIVE_SETS, PassiveParams, sets_with_joint
 from limbsim.model.subject import Subject, check_height_m, check_mass_kg
 from limbsim.physics.terms import JOINT_TERMS
+from limbsim.sim.solvers import INTEGRATORS
 
-#: Joints of each scenario model, proximal to distal (as :func:`limbsim.model.chain.build_chain`).
-MODEL_JOINTS: dict[str, tuple[str, ...]] = {
-    "arm": ("shoulder", "elbow", "wrist"),
-    "leg": ("hip", "knee", "ankle"),
-    "knee": ("knee",),
-    "knee-spherical": ("theta", "phi"),
-}
-#: Integrators a scenario may name; the first two are fixed-step.
-INTEGRATORS: tuple[str, ...] = ("rk4", "semi-implicit-euler", "DOP853", "Radau", "LSODA")
 #: Largest number of steps (duration_s / dt_s) a scenario may ask for.
 MAX_STEPS = 50_000_000
 #: Largest initial joint speed, deg/s (about 14 turns per second).
@@ -151,9 +144,15 @@ MAX_INITIAL_SPEED_DEG_S = 5000.0
 ANGLE_RANGE_DEG = (-180.0, 180.0)
 KNEE_MODEL_ANGLE_RANGE_DEG = (-30.0, 180.0)
 
+# the types of three keys, spelt out for the type checker; their owners are MODEL_JOINTS
+# (limbsim.model.chain), INTEGRATORS (limbsim.sim.solvers) and the coupled term's MODELS
 ModelName = Literal["arm", "leg", "knee", "knee-spherical"]
 Integrator = Literal["rk4", "semi-implicit-euler", "DOP853", "Radau", "LSODA"]
 CoupledModel = Literal["none", "riener-edrich-1999"]
+for _alias, _owner in ((ModelName, MODEL_JOINTS), (Integrator, INTEGRATORS),
+                       (CoupledModel, COUPLED_PASSIVE_MODELS)):
+    if set(get_args(_alias)) != set(_owner):
+        raise ImportError(f"limbsim.model.scenario: {_alias} differs from {sorted(_owner)}")
 
 _PASSIVE_KEYS = ("c", "k1", "k2", "k3", "k4", "phi1_deg", "phi2_deg")
 
@@ -362,72 +361,57 @@ class CoupledPassiveConfig(_Table):
                                description="Ankle angle used when the model has no ankle, deg.")
 
 
-class MuscleConfig(_Table):
+class _MuscleTable(_Table):
     """``[muscle]``: one Hill-type muscle driven by electrical stimulation (the seeds' quadriceps).
 
-    Keys and defaults are those of :class:`limbsim.model.muscles.Muscle` (equations and references in
-    :mod:`limbsim.physics.terms.muscle`). Omit the table for a passive run.
+    Keys, defaults and allowed values are the fields of :class:`limbsim.model.muscles.Muscle`
+    (generated from them; equations and references in :mod:`limbsim.physics.terms.muscle`).
+    Omit the table for a passive run.
     """
 
-    joint: str = _field("knee", allowed="a joint of the model", description="Joint spanned.")
-    direction: Literal[-1, 1] = _field(-1, allowed="-1 (extensor) or 1 (flexor)",
-                                       description="Sign of the muscle's joint moment.")
-    fmax_n: float = _finite(1800.0, gt=0.0, le=20000.0, allowed="0 < fmax_n <= 20000 N",
-                            description="Maximum isometric force, N (course 1800 N).")
-    optimal_fiber_length_m: float = _finite(0.087, gt=0.0, le=0.5, allowed="0 to 0.5 m",
-                                            description="Optimal fiber length l_opt, m.")
-    vmax_m_s: float | None = _finite(None, gt=0.0, le=20.0, allowed="0 to 20 m/s (default 10 l_opt/s)",
-                                     description="Maximum shortening velocity, m/s.")
-    optimal_angle_deg: float = _finite(60.0, ge=-30.0, le=180.0, allowed="-30 to 180 deg",
-                                       description="Joint angle where the fiber is at l_opt, deg.")
-    force_length: Literal["parabola", "gaussian", "geyer"] = _field(
-        "parabola", allowed="parabola, gaussian or geyer", description="Force-length curve.")
-    force_length_width: float | None = _finite(None, gt=0.0, le=5.0, allowed="0 to 5",
-                                               description="Width of the force-length curve.")
-    fv_curvature: float = _finite(2.5, gt=0.0, le=20.0, allowed="0 to 20",
-                                  description="K of the concentric hyperbola (course 2.5).")
-    fv_eccentric_max: float = _finite(1.5, ge=1.0, le=3.0, allowed="1 to 3",
-                                      description="Eccentric force asymptote N.")
-    moment_arm: Literal["constant", "geyer"] = _field("constant", allowed="constant or geyer",
-                                                      description="Moment-arm model.")
-    moment_arm_m: float | None = _finite(None, gt=0.0, le=0.2, allowed="0 to 0.2 m",
-                                         description="r0, m (0.04 constant, 0.06 geyer).")
-    phi_max_deg: float = _finite(165.0, ge=0.0, le=360.0, allowed="0 to 360 deg",
-                                 description="Geyer's inner angle of maximum moment arm, deg.")
-    rho: float | None = _finite(None, gt=0.0, le=1.0, allowed="0 < rho <= 1",
-                                description="Fiber/tendon length factor (1 constant, 0.7 geyer).")
-    recruitment: Literal["tanh", "linear"] = _field("tanh", allowed="tanh or linear",
-                                                    description="Recruitment curve.")
-    threshold: float = _finite(0.1, ge=0.0, lt=1.0, allowed="0 <= threshold < 1",
-                               description="Linear recruitment threshold (stimulus units).")
-    saturation: float = _finite(0.9, gt=0.0, le=1.0, allowed="threshold < saturation <= 1",
-                                description="Linear recruitment saturation (stimulus units).")
-    activation: Literal["course", "opensim"] = _field(
-        "course", allowed="course or opensim", description="Activation time-constant preset.")
-    t_rise_s: float | None = _finite(None, gt=0.0, le=2.0, allowed="0 to 2 s",
-                                     description="Activation time constant t_r, s.")
-    t_fall_s: float | None = _finite(None, gt=0.0, le=2.0, allowed="0 to 2 s",
-                                     description="Deactivation time constant t_f, s.")
-    parallel_elastic: bool = _field(False, allowed="true or false",
-                                    description="Add the passive parallel element.")
-    fatigue: bool = _field(False, allowed="true or false",
-                           description="Riener & Veltink (1998) fatigue.")
-    fitness_min: float = _finite(0.2, ge=0.0, lt=1.0, allowed="0 to 1", description="mu_min.")
-    t_fatigue_s: float = _finite(30.0, gt=0.0, allowed="> 0 s", description="T_fat, s.")
-    t_recovery_s: float = _finite(50.0, gt=0.0, allowed="> 0 s", description="T_rec, s.")
+    if TYPE_CHECKING:  # the generated fields the rest of this module reads
+        name: str
+        joint: str
+        recruitment: str
+        threshold: float
+        saturation: float
 
     @model_validator(mode="after")
-    def _recruitment_range(self) -> MuscleConfig:
+    def _recruitment_range(self) -> _MuscleTable:
         if self.recruitment == "linear" and not self.threshold < self.saturation:
             raise _Invalid("saturation", self.saturation,
                            f"greater than threshold = {self.threshold:g}")
         return self
 
-    def build(self, name: str = "muscle") -> Any:
+    def build(self) -> Any:
         """The :class:`limbsim.model.muscles.Muscle` of this table."""
         from limbsim.model.muscles import Muscle
 
-        return Muscle(name=name, **self.model_dump(exclude={"name", "stimulation"}))
+        keys = {f.name for f in dataclasses.fields(Muscle)}
+        return Muscle(**{k: v for k, v in self.model_dump().items() if k in keys})
+
+
+def _muscle_fields() -> dict[str, Any]:
+    """The pydantic fields of the muscle tables, from :class:`limbsim.model.muscles.Muscle`."""
+    from limbsim.model.muscles import Muscle
+
+    hints = get_type_hints(Muscle)
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(Muscle):
+        meta = dict(f.metadata)
+        allowed, description = meta.pop("allowed"), meta.pop("description")
+        choices = meta.pop("choices", None)
+        kind: Any = Literal.__getitem__(tuple(choices)) if choices else hints[f.name]
+        make = _finite if kind in (float, float | None) else _field
+        out[f.name] = (kind, make(f.default, allowed=allowed, description=description, **meta))
+    return out
+
+
+if TYPE_CHECKING:
+    MuscleConfig = _MuscleTable
+else:
+    MuscleConfig = create_model("MuscleConfig", __base__=_MuscleTable,
+                                __doc__=_MuscleTable.__doc__, **_muscle_fields())
 
 
 class StimulationConfig(_Table):
@@ -477,10 +461,10 @@ class StimulationConfig(_Table):
         return Stimulation(self.profile, times_s=times, values=values, **kw)
 
 
-class MuscleChannelConfig(MuscleConfig):
+class MuscleChannelConfig(MuscleConfig):  # type: ignore[valid-type, misc]
     """``[[muscles]]``: one of several muscles, each with its own stimulation channel
     (``[muscles.stimulation]``, the keys of ``[stimulation]``; none: the muscle stays passive).
-    The keys of ``[muscle]`` and a ``name``, which prefixes its states and columns."""
+    The keys of ``[muscle]``; its ``name`` is required, and prefixes its states and columns."""
 
     name: str = _field(allowed="a name of letters, digits and _ (e.g. quadriceps)",
                        description="Muscle name.", pattern=r"^[a-z][a-z0-9_]*$")
@@ -716,7 +700,7 @@ class Scenario(_Table):
         if self.muscle is not None:
             stim = self.stimulation.build() if self.stimulation is not None else None
             return [(self.muscle.build(), stim)]
-        return [(m.build(m.name), m.stimulation.build() if m.stimulation is not None else None)
+        return [(m.build(), m.stimulation.build() if m.stimulation is not None else None)
                 for m in self.muscles or ()]
 
     def resolved_passive(self) -> dict[str, PassiveParams | None]:

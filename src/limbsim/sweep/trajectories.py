@@ -132,11 +132,14 @@ def _single_trajectories(sc_dict: Mapping[str, Any], params: Mapping[str, np.nda
     """Run each row through :func:`limbsim.sim.simulation.run` (models without a batch path), in
     blocks of :data:`SINGLE_BLOCK` runs."""
     from limbsim.model.scenario import MODEL_JOINTS, scenario_from_dict
+    from limbsim.physics.terms import MOMENTS
     from limbsim.sim.simulation import run
 
     joints = MODEL_JOINTS[str(sc_dict["model"])]
-    terms = {"passive": ("passive_elastic", "passive_damping"), "gravity": ("gravity",),
-             "active": ("active",), "coupled": ("coupled_passive",), "muscle": ("muscle",)}
+    terms: dict[str, tuple[str, ...]] = {}
+    for term, signal, _ in MOMENTS:
+        if term != "net":
+            terms[term] = terms.get(term, ()) + (signal.removesuffix("_torque_n_m"),)
     for start in range(0, len(rows), SINGLE_BLOCK):
         block = rows[start:start + SINGLE_BLOCK]
         results: list[Any] = []

@@ -14,6 +14,8 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from limbsim.physics.terms import MOMENTS
+
 #: Colours of the course program's knee charts (grey angle, green velocity, teal muscle torque,
 #: orange gravity, purple passive/net, yellow fiber length, red force-length, blue
 #: force-velocity, magenta activation with u blue and a cyan).
@@ -22,14 +24,14 @@ COLOURS = {"angle": "dimgrey", "velocity": "forestgreen", "muscle": "teal", "gra
            "force_velocity": "royalblue", "phase": "saddlebrown", "stimulus": "magenta",
            "recruitment": "blue", "activation": "darkturquoise", "fitness": "dimgrey"}
 
+#: Colours of the moment terms, in the registry's order (limbsim.physics.terms.MOMENTS).
+_MOMENT_COLOURS = ("tab:purple", "tab:pink", "tab:red", "tab:brown", "teal", "tab:olive",
+                   "tab:cyan", "tab:gray")
 #: Moment terms of a joint: column suffix, legend label, colour, line width.
-TORQUE_TERMS = (("passive_elastic_torque_n_m", "passive elastic", "tab:purple", 1.4),
-                ("passive_damping_torque_n_m", "passive damping", "tab:pink", 1.4),
-                ("coupled_passive_torque_n_m", "coupled passive (Riener-Edrich)", "tab:brown", 1.4),
-                ("active_torque_n_m", "active (PD)", "tab:red", 1.4),
-                ("muscle_torque_n_m", "muscle", "teal", 1.4),
-                ("gravity_torque_n_m", "gravity", "darkorange", 1.4),
-                ("net_torque_n_m", "net", "black", 2.0))
+TORQUE_TERMS = tuple(
+    (signal, label, "black" if term == "net" else "darkorange" if term == "gravity"
+     else _MOMENT_COLOURS[k % len(_MOMENT_COLOURS)], 2.0 if term == "net" else 1.4)
+    for k, (term, signal, label) in enumerate(MOMENTS))
 
 TIME_LABEL = "Time (s)"
 GRID_ALPHA = 0.3

@@ -4,16 +4,6 @@
 
 const JOINT_COLOURS = ["#3566b0", "#e07b28", "#3f9a55"];
 
-const TORQUE_TERMS = [
-  ["passive_elastic_torque_n_m", "passive elastic"],
-  ["passive_damping_torque_n_m", "passive damping"],
-  ["coupled_passive_torque_n_m", "coupled passive"],
-  ["active_torque_n_m", "PD"],
-  ["muscle_torque_n_m", "muscle"],
-  ["gravity_torque_n_m", "gravity"],
-  ["net_torque_n_m", "net"],
-];
-
 const ENERGY_TERMS = [
   ["kinetic_energy_j", "kinetic"],
   ["potential_energy_j", "potential"],
@@ -41,7 +31,8 @@ export function panelsFor(run) {
   panels.push({ id: "velocities", title: "Joint velocities", yTitle: "deg/s",
     traces: joints.map((j, i) => ({ column: `${j}_vel_deg_s`, name: j, colour: JOINT_COLOURS[i] })) });
   for (const j of joints) {
-    const traces = TORQUE_TERMS.filter(([suffix]) => has(`${j}_${suffix}`))
+    // the moment terms come with the run (the server's term registry), in summation order
+    const traces = run.moments.filter(([suffix]) => has(`${j}_${suffix}`))
       .map(([suffix, name]) => ({ column: `${j}_${suffix}`, name,
         width: suffix === "net_torque_n_m" ? 2.5 : 1.5 }));
     panels.push({ id: `torques-${j}`, title: `Torques at the ${j}`, yTitle: "N m", traces });

@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-from limbsim.physics.terms.base import Term
+from limbsim.physics.terms.base import Term, moment_terms
 
 
 def _discover() -> tuple[Term, ...]:
@@ -33,6 +33,10 @@ JOINT_TERMS = tuple(t for t in TERMS if t.scope == "joint")
 MODEL_TERMS = tuple(t for t in TERMS if t.scope == "model")
 
 
+#: (term, signal, label) of every joint moment column, then gravity and net.
+MOMENTS = moment_terms(TERMS)
+
+
 def by_name(name: str) -> Term:
     """The registered term called ``name``."""
     for t in TERMS:
@@ -41,4 +45,4 @@ def by_name(name: str) -> Term:
     raise KeyError(f"no term {name!r}; terms: {', '.join(t.name for t in TERMS)}")
 
 
-__all__ = ["JOINT_TERMS", "MODEL_TERMS", "TERMS", "Term", "by_name"]
+__all__ = ["JOINT_TERMS", "MODEL_TERMS", "MOMENTS", "TERMS", "Term", "by_name"]

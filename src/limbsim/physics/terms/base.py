@@ -73,6 +73,9 @@ class Term:
     energy
         ``(column, sign)``: the energy-account state its power integrates into (``sign``
         :data:`DISSIPATED` or :data:`WORK`), or None for a conservative term.
+    moments
+        ``(signal, label)`` of each joint moment it reports (columns ``<joint>_<signal>``), for
+        the figures' and the sweep's lists of moment terms.
     example
         A scenario fragment that switches the term on in a seated-knee scenario (the registry's
         test runs every term with it and checks its columns and energy account).
@@ -83,6 +86,7 @@ class Term:
     scope: str = "joint"
     params: tuple[Param, ...] = ()
     energy: tuple[str, float] | None = None
+    moments: tuple[tuple[str, str], ...] = ()
     example: dict[str, Any] = {}
 
     # -- structure ------------------------------------------------------------------------
@@ -125,3 +129,10 @@ class Term:
         """False for a signal that the run's parameters make meaningless (a saturation flag
         without a limit); ``row`` is the term's row of the signal's joint or muscle."""
         return True
+
+
+def moment_terms(terms: tuple[Term, ...]) -> list[tuple[str, str, str]]:
+    """(term name, signal, label) of every joint moment the ``terms`` report, in their order,
+    then the chain's gravity moment and the net moment (the mechanics')."""
+    return ([(t.name, s, label) for t in terms for s, label in t.moments]
+            + [("gravity", "gravity_torque_n_m", "gravity"), ("net", "net_torque_n_m", "net")])

@@ -78,6 +78,7 @@ class Coupled(Term):
               Param("ankle_index", "", -1.0), Param("hip_fixed_deg", "deg", 90.0),
               Param("knee_fixed_deg", "deg", 0.0), Param("ankle_fixed_deg", "deg", 0.0))
     energy = ("coupled_work_j", WORK)
+    moments = (("coupled_passive_torque_n_m", "coupled passive (Riener-Edrich)"),)
     example = {"coupled_passive": {"model": "riener-edrich-1999"}}
 
     def present(self, rows: np.ndarray) -> Any:

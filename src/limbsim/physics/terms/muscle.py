@@ -258,6 +258,7 @@ class Muscles(Term):
     order = 40
     scope = "muscle"
     energy = ("muscle_work_j", WORK)
+    moments = (("muscle_torque_n_m", "muscle"),)
     example = {"muscles": [{"name": "quadriceps", "joint": "knee", "fatigue": True,
                             "stimulation": {"profile": "step", "amplitude": 0.6, "onset_s": 0.1}},
                            {"name": "hamstrings", "joint": "knee", "direction": 1,

@@ -92,6 +92,8 @@ class Passive(Term):
               Param("phi1", "rad", -1.0, doc="lower limit"),
               Param("phi2", "rad", 1.0, doc="upper limit"))
     energy = ("dissipated_energy_j", DISSIPATED)
+    moments = (("passive_elastic_torque_n_m", "passive elastic"),
+               ("passive_damping_torque_n_m", "passive damping"))
     example = {"joints": {"knee": {"passive": {"c": 0.5, "k1": 2.0, "k2": 3.0, "k3": 2.0, "k4": 3.0,
                                                "phi1_deg": 10.0, "phi2_deg": 100.0}}}}
 

@@ -26,6 +26,7 @@ class Tone(Term):
     params = (Param("torque_n_m", "N m", 0.0, -200.0, 200.0,
                     "baseline joint torque, positive towards flexion"),)
     energy = ("tone_work_j", WORK)
+    moments = (("tone_torque_n_m", "tone"),)
     example = {"joints": {"knee": {"tone": {"torque_n_m": -3.0}}}}
     #: The scenario table ``[joints.<joint>.tone]`` is generated from ``params``.
     table = True
