@@ -35,17 +35,6 @@ def build_model_of(sc: Scenario) -> Chain | SphericalKnee:
     return build_model(sc.model, sc.to_subject(), sc.subject.segments, sc.environment.gravity_m_s2)
 
 
-def segment_angles(chain: Chain, q_deg: np.ndarray) -> np.ndarray:
-    """Segment angles theta (samples, n), rad, from joint angles ``q_deg`` (samples, n), deg.
-
-    theta_i = theta_{i-1} + sigma_i q_i, theta_0 = base (sigma_i = +-1): the inverse of
-    q_i = sigma_i (theta_i - theta_{i-1}), as :meth:`limbsim.model.chain.Chain.segment_angles`.
-    """
-    q = np.radians(np.atleast_2d(q_deg))
-    theta: np.ndarray = chain.base_rad + np.cumsum(np.asarray(chain.sigma) * q, axis=1)
-    return theta
-
-
 def geometry(sc: Scenario, result: Result, idx: np.ndarray, encoding: Encoding) -> dict[str, Any]:
     """What the page needs to draw the limb and M(q) at the sent samples ``idx``."""
     from limbsim.model.chain import Chain
@@ -59,7 +48,7 @@ def geometry(sc: Scenario, result: Result, idx: np.ndarray, encoding: Encoding) 
                 "mass_matrix": {"D": model.D, "J": model.J,
                                 "formula": "M(q) = [[D, 0], [0, J sin^2 theta]]"}}
     q_deg = np.column_stack([result[f"{j}_deg"][idx] for j in model.joints])
-    theta = segment_angles(model, q_deg)
+    theta = model.segment_angles(np.radians(np.atleast_2d(q_deg)))
     out: dict[str, Any] = {
         "form": "chain",
         "segments": seg_rows,

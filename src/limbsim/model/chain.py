@@ -30,6 +30,7 @@ from limbsim.errors import InputError
 from limbsim.model.anthropometry import Segment, segments
 from limbsim.model.subject import Subject
 from limbsim.physics import dynamics
+from limbsim.physics.model import joint_angles, segment_angles
 
 #: Standard gravity, m/s^2 (the arm course uses 9.81, the knee course 9.8: pass ``gravity_m_s2``).
 STANDARD_GRAVITY = 9.81
@@ -107,18 +108,12 @@ class Chain:
 
     # -- pure functions of the model and a state, in clinical joint angles -----------------
     def segment_angles(self, q: Array) -> Array:
-        """Absolute segment angles theta (rad) for joint angles q (rad)."""
-        q = np.asarray(q, dtype=np.float64)
-        theta = np.empty(self.n)
-        dynamics.joint_to_segment(self.sigma, self.base_rad, q, theta)
-        return theta
+        """Absolute segment angles theta (rad) for joint angles q (rad), (..., n)."""
+        return segment_angles(self.sigma, self.base_rad, q)
 
     def joint_angles(self, theta: Array) -> Array:
-        """Joint angles q (rad) for absolute segment angles theta (rad)."""
-        theta = np.asarray(theta, dtype=np.float64)
-        q = np.empty(self.n)
-        dynamics.segment_to_joint(self.sigma, self.base_rad, theta, q)
-        return q
+        """Joint angles q (rad) for absolute segment angles theta (rad), (..., n)."""
+        return joint_angles(self.sigma, self.base_rad, theta)
 
     def joint_jacobian(self) -> Array:
         """J = dq/dtheta (constant); joint moments tau act as Q = J^T tau."""

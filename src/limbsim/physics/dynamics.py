@@ -147,24 +147,6 @@ def potential_energy(Gs, Gk, theta):  # type: ignore[no-untyped-def]
 
 
 @njit()
-def joint_to_segment(sigma, base, q, theta):  # type: ignore[no-untyped-def]
-    """Segment angles from clinical joint angles: theta_i = theta_{i-1} + sigma_i q_i, theta_0 = base."""
-    prev = base
-    for i in range(q.shape[0]):
-        prev = prev + sigma[i] * q[i]
-        theta[i] = prev
-
-
-@njit()
-def segment_to_joint(sigma, base, theta, q):  # type: ignore[no-untyped-def]
-    """Clinical joint angles from segment angles: q_i = sigma_i (theta_i - theta_{i-1})."""
-    prev = base
-    for i in range(theta.shape[0]):
-        q[i] = sigma[i] * (theta[i] - prev)
-        prev = theta[i]
-
-
-@njit()
 def spherical_knee_accel(D, J, mgd, theta, thd, phid, tau):  # type: ignore[no-untyped-def]
     """The course's two-angle knee (knee-joint-matrix-form): a spherical pendulum.
 

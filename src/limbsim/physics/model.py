@@ -25,7 +25,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from limbsim.physics import dynamics
 from limbsim.physics.terms import JOINT_TERMS, MODEL_TERMS, TERMS, Term
 from limbsim.physics.terms.muscle import MUSCLE_ROW, STIM_ROW
 
@@ -282,8 +281,10 @@ class StateLayout:
 
 
 def joint_angles(sigma: np.ndarray, base: float, theta: np.ndarray) -> np.ndarray:
-    """q_j = sigma_j (theta_j - theta_{j-1}), theta_{-1} = ``base``, over the last axis (the
-    map of :class:`limbsim.model.chain.Chain`; with base 0 it maps the rates too)."""
+    """Clinical joint angles q_j = sigma_j (theta_j - theta_{j-1}), theta_{-1} = ``base``, of
+    segment angles over the last axis: the one map of every model (with base 0 it maps the
+    rates too). The compiled code writes the same expression out per joint."""
+    theta = np.asarray(theta, dtype=float)
     q = np.empty(theta.shape)
     np.subtract(theta[..., :1], base, out=q[..., :1])
     np.subtract(theta[..., 1:], theta[..., :-1], out=q[..., 1:])
@@ -293,9 +294,12 @@ def joint_angles(sigma: np.ndarray, base: float, theta: np.ndarray) -> np.ndarra
 
 
 def segment_angles(sigma: np.ndarray, base: float, q: np.ndarray) -> np.ndarray:
-    """The inverse of :func:`joint_angles` for one configuration q (n,): theta_j = theta_{j-1}
-    + sigma_j q_j (sigma_j = +-1), in :func:`limbsim.physics.dynamics.joint_to_segment`."""
-    theta = np.empty(np.shape(q))
-    dynamics.joint_to_segment(np.asarray(sigma, dtype=float), float(base),
-                              np.asarray(q, dtype=float), theta)
+    """The inverse of :func:`joint_angles` over the last axis: theta_j = theta_{j-1} +
+    sigma_j q_j (sigma_j = +-1), theta_{-1} = ``base``, accumulated joint by joint."""
+    q = np.asarray(q, dtype=float)
+    theta = np.empty(q.shape)
+    prev: Any = base
+    for j in range(q.shape[-1]):
+        prev = prev + sigma[j] * q[..., j]
+        theta[..., j] = prev
     return theta
