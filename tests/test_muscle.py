@@ -108,6 +108,50 @@ def test_stimulation_off_equals_the_passive_knee_exactly(knee):
     assert not silent["muscle_force_n"].any()
 
 
+def test_identical_antagonists_on_one_channel_cancel_and_keep_their_own_states(knee):
+    """Two channels: a quadriceps and a mirror-image flexor (same parameters, direction +1)
+    stimulated alike pull with equal and opposite moments, so the knee swings as if passive
+    (to the rounding of the extra sum) while each muscle integrates its own activation; a third,
+    unstimulated channel stays at zero activation. Columns and states carry each name."""
+    kw = dict(initial_deg={"knee": 30.0}, passive=KNEE_PASSIVE, dt=1e-3, duration=3.0)
+    stim = Stimulation("step", amplitude=0.7, onset_s=0.2)
+    passive = limbsim.simulate(knee, **kw)
+    pair = limbsim.simulate(knee, muscles=[
+        (Muscle(name="quadriceps"), stim), (Muscle(name="mirror", direction=1.0), stim),
+        (Muscle(name="idle", direction=1.0, fmax_n=500.0), None)], **kw)
+    np.testing.assert_allclose(pair["knee_deg"], passive["knee_deg"], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(pair["quadriceps_muscle_force_n"], pair["mirror_muscle_force_n"])
+    assert np.abs(pair["knee_muscle_torque_n_m"]).max() < 1e-9
+    assert pair["quadriceps_activation_a"][-1] > 0.69 and not pair["idle_activation_a"].any()
+    finals = pair.extra["final_states"]
+    assert finals["quadriceps_activation"] == pair["quadriceps_activation_a"][-1]
+    assert finals["idle_fitness"] == 1.0
+    assert "activation_a" not in pair.columns  # several muscles: every column is prefixed
+
+
+def test_a_flexor_and_an_extensor_on_their_own_channels_move_the_knee_both_ways(knee):
+    """Two channels: the quadriceps (0-1.2 s) extends the hanging shank; then the hamstrings'
+    channel (from 1.2 s, fiber at its optimal length near 40 deg) pulls it back into flexion
+    faster than gravity alone does in the same run without them."""
+    kw = dict(initial_deg={"knee": 90.0}, passive=KNEE_PASSIVE, dt=1e-3, duration=2.0)
+    quadriceps = (Muscle(name="quadriceps"), Stimulation("trapezoid", amplitude=0.8, rise_s=0.1,
+                                                         plateau_s=1.0, fall_s=0.1))
+    hamstrings = (Muscle(name="hamstrings", direction=1.0, fmax_n=1200.0, optimal_angle_deg=40.0),
+                  Stimulation("step", amplitude=0.8, onset_s=1.2))
+    both = limbsim.simulate(knee, muscles=[quadriceps, hamstrings], **kw)
+    alone = limbsim.simulate(knee, muscles=[quadriceps], **kw)
+    t, q = both.t, both["knee_deg"]
+    np.testing.assert_array_equal(q[t <= 1.2], alone["knee_deg"][t <= 1.2])  # same until 1.2 s
+    assert q[t <= 1.2].min() < 10.0  # extended by the quadriceps
+    tau = both["knee_muscle_torque_n_m"]
+    assert tau[(t > 0.2) & (t < 1.0)].max() <= 0.0 < -tau[(t > 0.2) & (t < 1.0)].min()  # extending
+    assert both["hamstrings_muscle_force_n"][(t > 1.2) & (t < 1.6)].max() > 500.0
+    at = np.searchsorted(t, 1.5)
+    assert q[at] > alone["knee_deg"][at] + 10.0  # flexed back sooner than gravity alone
+    bal = both.energy_balance()
+    assert bal["max_abs_drift_j"] < 1e-6 * np.abs(both["muscle_work_j"]).max()
+
+
 def test_fatigue_lowers_a_long_tetanus_and_recovers(knee):
     stim = Stimulation("trapezoid", amplitude=1.0, onset_s=0.0, rise_s=0.1, plateau_s=60.0,
                        fall_s=0.1)

@@ -113,3 +113,21 @@ def test_a_joint_terms_bad_value_names_its_key(term) -> None:
     with pytest.raises(limbsim.InputError) as err:
         scenario_from_dict(bad)
     assert err.value.field == f"joints.knee.{term.name}.{key}"
+
+
+@pytest.mark.parametrize("term", [t for t in TERMS if t.scope != "muscle"], ids=lambda t: t.name)
+def test_every_lane_term_runs_in_the_vectorized_batch_as_in_single_runs(term) -> None:
+    """The batch lanes (SIMD across 64 variants) are generated from the same declarations: each
+    term's example gives the single run's knee angle to 1e-13 rad in every lane."""
+    from limbsim.sim.batch import Batch
+
+    sc = scenario_from_dict(_merge(_merge(BASE, term.example),
+                                   {"simulation": {"duration_s": 0.5, "dt_s": 1e-3}}))
+    single = limbsim.run(sc)
+    b = Batch.from_scenario(sc)
+    assert Structure.of(b.km).lanes
+    res = b.run(64, dt=1e-3, duration=0.5, keep="every")
+    assert set(res.status) == {"completed"}
+    q = res.joint_angles_deg()[:, :, 0]
+    np.testing.assert_allclose(q, np.broadcast_to(single["knee_deg"], q.shape), rtol=0,
+                               atol=np.degrees(1e-13))
