@@ -107,14 +107,13 @@ range in words with :func:`_field`, which the error messages use.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import sys
 import tomllib
 from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, get_args, get_origin, get_type_hints
+from typing import TYPE_CHECKING, Any, Literal, get_args, get_type_hints
 
 import tomli_w
 from pydantic import (
@@ -126,11 +125,11 @@ from pydantic import (
     field_validator,
     model_validator,
 )
-from pydantic.fields import FieldInfo
 
 from limbsim.errors import InputError
 from limbsim.model import anthropometry
 from limbsim.model.chain import MODEL_JOINTS
+from limbsim.model.input_errors import _MISSING, _allowed_of, _did_you_mean, _input_error, _Invalid
 from limbsim.model.passive_sets import COUPLED_PASSIVE_MODELS, PASSIVE_SETS, PassiveParams, sets_with_joint
 from limbsim.model.subject import Subject, check_height_m, check_mass_kg
 from limbsim.physics.terms import JOINT_TERMS
@@ -155,27 +154,6 @@ for _alias, _owner in ((ModelName, MODEL_JOINTS), (Integrator, INTEGRATORS),
         raise ImportError(f"limbsim.model.scenario: {_alias} differs from {sorted(_owner)}")
 
 _PASSIVE_KEYS = ("c", "k1", "k2", "k3", "k4", "phi1_deg", "phi2_deg")
-
-
-class _Missing:
-    """Stands for a required key that was not given, in error messages."""
-
-    def __repr__(self) -> str:
-        return "<missing>"
-
-
-_MISSING = _Missing()
-
-
-class _Invalid(ValueError):
-    """Raised inside validators; turned into an :class:`InputError` with the full dotted key.
-
-    ``key`` is relative to the table the validator belongs to (empty for a field validator).
-    """
-
-    def __init__(self, key: str, value: Any, allowed: str, hint: str | None = None) -> None:
-        self.key, self.value, self.allowed, self.hint = key, value, allowed, hint
-        super().__init__(f"{key} = {value!r}: allowed {allowed}")
 
 
 def _field(default: Any = ..., *, allowed: str, description: str, **constraints: Any) -> Any:
@@ -725,84 +703,6 @@ def resolved_passive(sc: Scenario) -> dict[str, PassiveParams | None]:
     return out
 
 
-# -- errors ---------------------------------------------------------------------------------
-def _did_you_mean(word: str, choices: Iterable[str]) -> str | None:
-    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
-    return f"did you mean {close[0]}?" if close else None
-
-
-def _allowed_of(info: FieldInfo | None) -> str | None:
-    extra = info.json_schema_extra if info is not None else None
-    if isinstance(extra, dict) and isinstance(extra.get("allowed"), str):
-        return str(extra["allowed"])
-    return None
-
-
-def _walk(loc: tuple[Any, ...]) -> tuple[type[BaseModel] | None, FieldInfo | None]:
-    """The table class at ``loc`` and the field ``loc`` ends on (None where loc leaves the schema)."""
-    cls: type[BaseModel] | None = Scenario
-    info: FieldInfo | None = None
-    i = 0
-    while i < len(loc):
-        if cls is None or not isinstance(loc[i], str) or loc[i] not in cls.model_fields:
-            return None, None
-        info = cls.model_fields[loc[i]]
-        ann: Any = info.annotation
-        if get_origin(ann) is not None and type(None) in get_args(ann):  # X | None
-            ann = next(a for a in get_args(ann) if a is not type(None))
-        if get_origin(ann) is dict:
-            ann = get_args(ann)[1]
-            if i + 1 < len(loc):
-                i += 1  # the dict key (a joint name)
-        cls = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
-        i += 1
-    return cls, info
-
-
-def _error_from(err: Mapping[str, Any]) -> InputError:
-    """One pydantic error as an :class:`InputError` with the dotted key."""
-    loc = tuple(err.get("loc", ()))
-    key = ".".join(str(p) for p in loc)
-    kind = err.get("type", "")
-    ctx = err.get("ctx") or {}
-    exc = ctx.get("error")
-    if isinstance(exc, _Invalid):
-        key = ".".join(p for p in (key, exc.key) if p)
-        return InputError(key, exc.value, exc.allowed, exc.hint)
-    if isinstance(exc, InputError):
-        return InputError(key or exc.field, exc.value, exc.allowed, exc.hint)
-    value = err.get("input")
-    if kind == "extra_forbidden":
-        parent, _ = _walk(loc[:-1])
-        names = tuple(parent.model_fields) if parent is not None else ()
-        hint = "unknown key" + (f"; {_did_you_mean(str(loc[-1]), names)}"
-                                if names and _did_you_mean(str(loc[-1]), names) else "")
-        return InputError(key, value, "the keys " + ", ".join(names) if names else "no such key", hint)
-    _, info = _walk(loc)
-    allowed = _allowed_of(info)
-    if kind == "missing":
-        return InputError(key, _MISSING, allowed or "a value", "this key is required")
-    if kind == "literal_error":
-        return InputError(key, value, allowed or f"one of {ctx.get('expected')}")
-    if kind == "finite_number":
-        return InputError(key, value, (allowed or "a number") + " (a finite number)")
-    if kind.endswith("_type") or kind.endswith("_parsing"):
-        return InputError(key, value, allowed or str(err.get("msg")), str(err.get("msg")))
-    return InputError(key, value, allowed or str(err.get("msg")))
-
-
-def _input_error(exc: ValidationError) -> InputError:
-    """The first error of ``exc`` as an :class:`InputError`; the keys of any others in its hint."""
-    errors = exc.errors()
-    first = _error_from(errors[0])
-    if len(errors) > 1:
-        others = ", ".join(".".join(str(p) for p in e.get("loc", ())) or "(scenario)"
-                           for e in errors[1:])
-        hint = (first.hint + "; " if first.hint else "") + f"also invalid: {others}"
-        return InputError(first.field, first.value, first.allowed, hint)
-    return first
-
-
 # -- building, loading, writing ---------------------------------------------------------------
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     """Validate a scenario given as nested mappings (parsed TOML or JSON); raise :class:`InputError`."""
@@ -811,7 +711,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     try:
         return Scenario.model_validate(dict(data))
     except ValidationError as exc:
-        raise _input_error(exc) from None
+        raise _input_error(exc, Scenario) from None
 
 
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
