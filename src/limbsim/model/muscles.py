@@ -69,7 +69,7 @@ ACTIVATION_PRESETS = {"course": (0.100, 0.150), "opensim": (0.010, 0.040)}
 def _key(default: Any, allowed: str, description: str, **constraints: Any) -> Any:
     """A muscle field: its default, its allowed values in words and as pydantic constraints
     (``gt``, ``ge``, ``lt``, ``le``, ``choices``), and its meaning; the scenario's ``[muscle]``
-    table is generated from these (:mod:`limbsim.model.scenario`)."""
+    table is generated from these (:mod:`limbsim.model.tables`)."""
     return field(default=default, metadata={"allowed": allowed, "description": description,
                                             **constraints})
 
