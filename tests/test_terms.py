@@ -9,6 +9,7 @@ this test as soon as its module is in :mod:`limbsim.physics.terms`.
 from __future__ import annotations
 
 import copy
+import pickle
 
 import numpy as np
 import pytest
@@ -93,7 +94,8 @@ def test_every_term_reaches_columns_energy_account_and_schema(term) -> None:
     assert np.max(np.abs(total - total[0])) <= 1e-8 * scale, term.name
     moving = res["kinetic_energy_j"].max()
     assert moving > 1e-3 * scale, "the example must make the limb move"
-    # the scenario schema has its table
+    # the scenario schema has its table, and a scenario with it pickles (to sweep workers)
+    assert pickle.loads(pickle.dumps(sc)) == sc
     schema = Scenario.model_json_schema()
     if term.scope == "joint":
         assert term.name in JOINT_TABLES

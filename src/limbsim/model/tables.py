@@ -183,9 +183,12 @@ def _term_table(term: Any) -> type[_Table]:
         p.name: (float, _finite(p.default, ge=p.lo, le=p.hi, allowed=p.allowed,
                                 description=f"{p.doc[:1].upper()}{p.doc[1:]}, {p.unit}."))
         for p in term.params}
-    doc = f"``[joints.<joint>.{term.name}]``: {term.__doc__ or sys.modules[type(term).__module__].__doc__}"
-    table: type[_Table] = create_model(f"{term.name.title()}Config", __base__=_Table, __doc__=doc,
+    about = term.__doc__ or sys.modules[type(term).__module__].__doc__
+    name = f"{term.name.title()}Config"
+    table: type[_Table] = create_model(name, __base__=_Table, __module__=__name__,
+                                       __doc__=f"``[joints.<joint>.{term.name}]``: {about}",
                                        **fields)
+    globals()[name] = table  # a module attribute, so that scenarios pickle (sweep workers)
     return table
 
 
@@ -207,7 +210,7 @@ if TYPE_CHECKING:
     JointConfig = _JointTables
 else:
     JointConfig = create_model(
-        "JointConfig", __base__=_JointTables, __doc__=_JointTables.__doc__,
+        "JointConfig", __base__=_JointTables, __doc__=_JointTables.__doc__, __module__=__name__,
         **{name: (table | None, _field(None, allowed="a table",
                                        description=f"The {name} term at this joint."))
            for name, table in JOINT_TABLES.items() if name not in _JointTables.model_fields})
@@ -276,7 +279,7 @@ def _muscle_fields() -> dict[str, Any]:
 if TYPE_CHECKING:
     MuscleConfig = _MuscleTable
 else:
-    MuscleConfig = create_model("MuscleConfig", __base__=_MuscleTable,
+    MuscleConfig = create_model("MuscleConfig", __base__=_MuscleTable, __module__=__name__,
                                 __doc__=_MuscleTable.__doc__, **_muscle_fields())
 
 
