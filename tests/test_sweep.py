@@ -184,6 +184,30 @@ def test_batch_trajectories_are_the_single_runs(metric_runs):
         np.testing.assert_allclose(tr.q_deg[v, :, 0], single["knee_deg"][::10], rtol=0, atol=1e-9)
 
 
+@pytest.mark.parametrize("key, values, unit", [
+    ("joints.knee.passive.phi2_deg", [100.0, 120.0], None),  # degrees -> rad by the term
+    ("joints.knee.tone.torque_n_m", [-4.0, 0.0, 3.0], None),  # a generated table, absent in base
+    ("joints.knee.passive.k2", [0.1, 0.2], "deg")])  # the course's degree-valued exponents
+def test_any_terms_numbers_vary_per_variant_through_the_terms_own_conversion(key, values, unit):
+    """A swept number of any joint term's table runs in the batch path, converted by the
+    term's own Term.row (as a single run converts it): the angles equal single runs'."""
+    from limbsim.model.scenario import with_overrides
+    from limbsim.sweep.plan import _batch_field
+    from limbsim.sweep.trajectories import _batch_trajectories
+
+    base = ["simulation.duration_s=2", "simulation.save_every=10"]
+    if unit == "deg":
+        base += ["joints.knee.passive.exponent_unit=deg", "joints.knee.passive.k4=0.05"]
+    assert _batch_field(key, ("knee",)) is not None
+    sc = with_overrides(limbsim.load_scenario("knee-pendulum"), base)
+    (_, tr), = list(_batch_trajectories(sc, {key: np.array(values)}, np.arange(len(values)),
+                                        None))
+    for v, value in enumerate(values):
+        single = limbsim.run("knee-pendulum", [*base, f"{key}={value}"])
+        np.testing.assert_allclose(tr.q_deg[v, :, 0], single["knee_deg"], rtol=0, atol=1e-9)
+    assert np.ptp(tr.q_deg[:, -1, 0]) > 0.1  # the swept value did matter
+
+
 def test_vectorized_pendulum_metrics_agree_with_the_scalar_analysis(metric_runs):
     """On the same 10 ms samples: peaks and times to 1e-9 (same parabola), rest and plateau
     exactly, peak velocities within 1 % (the scalar analysis differentiates the samples; the

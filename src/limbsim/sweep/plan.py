@@ -9,7 +9,7 @@ import hashlib
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 
@@ -17,9 +17,6 @@ from limbsim.analysis.pendulum_batch import PENDULUM_COLUMNS
 from limbsim.errors import InputError
 from limbsim.sweep.distributions import Distribution, _column_array
 
-_PASSIVE_FIELDS = ("c", "k1", "k2", "k3", "k4", "phi1_deg", "phi2_deg")
-_ACTIVE_FIELDS = {"kp": "kp", "kd": "kd", "offset_deg": "offset", "amplitude_deg": "amplitude",
-                  "frequency_hz": "omega", "phase_deg": "phase", "torque_limit_n_m": "limit"}
 _BATCH_MODELS = ("arm", "leg", "knee")
 
 
@@ -233,10 +230,14 @@ def _batch_field(key: str, joints: Sequence[str]) -> tuple[str, ...] | None:
             if parts[1] == f"{j}_vel_deg_s":
                 return ("initial_vel", j)
     if len(parts) == 4 and parts[0] == "joints" and parts[1] in joints:
-        if parts[2] == "passive" and parts[3] in _PASSIVE_FIELDS:
-            return ("passive", parts[1], parts[3])
-        if parts[2] == "active" and parts[3] in _ACTIVE_FIELDS:
-            return ("active", parts[1], parts[3])
+        # a number of any joint term's table: each variant's row comes from the term's own
+        # conversion (Term.row); a preset or an exponent unit changes the model's structure
+        from limbsim.model.tables import JOINT_TABLES
+
+        table = JOINT_TABLES.get(parts[2])
+        info = table.model_fields.get(parts[3]) if table is not None else None
+        if info is not None and float in (info.annotation, *get_args(info.annotation)):
+            return ("joint", parts[2], parts[1], parts[3])
     return None
 
 

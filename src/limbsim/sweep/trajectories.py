@@ -4,15 +4,16 @@ path, one run at a time through :func:`limbsim.sim.simulation.run`; the input of
 
 from __future__ import annotations
 
-import math
+import dataclasses
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 from limbsim.errors import InputError
-from limbsim.sweep.plan import _ACTIVE_FIELDS, _batch_field, _set_values
+from limbsim.sweep.plan import _batch_field, _set_values
 
 #: Bytes of trajectories (and of the arrays derived from them) held at once by one batch call;
 #: bounds the memory whatever the number of runs and the chunk size.
@@ -52,8 +53,9 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
                         threads: int | None) -> Iterator[tuple[np.ndarray, Trajectories]]:
     """Run the rows of one model through :class:`Batch`, in memory-bounded sub-batches."""
     from limbsim.model.scenario import resolved_passive
+    from limbsim.model.tables import JOINT_TABLES
     from limbsim.physics.model import joint_column
-    from limbsim.physics.terms.passive import RAD2DEG
+    from limbsim.physics.terms import by_name
     from limbsim.sim.batch import Batch, batch_torques
 
     b = Batch.from_scenario(sc)
@@ -67,14 +69,22 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
     sub = max(1, min(len(rows), MEMORY_BUDGET_BYTES // per_run))
     passive_sets = resolved_passive(sc)
     fields = {key: _batch_field(key, joints) for key in params}
+
+    def base_table(term: str, joint: str) -> dict[str, Any]:
+        """The scenario's own values of ``term`` at ``joint`` (the table's defaults without)."""
+        resolved = passive_sets.get(joint) if term == "passive" else None
+        if resolved is not None:
+            return dataclasses.asdict(resolved)
+        table = getattr(sc.joints.get(joint), term, None)
+        return (table if table is not None else JOINT_TABLES[term].model_construct()).model_dump()
+
     for start in range(0, len(rows), sub):
         r = rows[start:start + sub]
         G = len(r)
-        kw: dict[str, Any] = {"initial_deg": {}, "initial_vel_deg_s": {}, "passive": {},
-                              "active": {}}
-        J = np.repeat(b.km.joints[None], G, axis=0)
+        kw: dict[str, Any] = {"initial_deg": {}, "initial_vel_deg_s": {}}
         mass = np.full(G, chain.subject.mass_kg)
         height = np.full(G, chain.subject.height_m)
+        swept: dict[tuple[str, str], dict[str, np.ndarray]] = {}
         for key, spec in fields.items():
             if spec is None:
                 continue
@@ -88,26 +98,18 @@ def _batch_trajectories(sc: Any, params: Mapping[str, np.ndarray], rows: np.ndar
                 kw["initial_deg"][spec[1]] = v
             elif spec[0] == "initial_vel":
                 kw["initial_vel_deg_s"][spec[1]] = v
-            elif spec[0] == "passive":
-                j, name = joints.index(spec[1]), spec[2]
-                p = passive_sets[spec[1]]
-                deg_exponent = p is not None and p.exponent_unit == "deg"
-                if name in ("phi1_deg", "phi2_deg"):
-                    v, field_name = np.radians(v), name[:4]
-                else:
-                    field_name = name
-                    if name in ("k2", "k4") and deg_exponent:
-                        v = v * RAD2DEG
-                J[:, j, joint_column("passive", field_name)] = v
-                kw["passive"][(spec[1], field_name)] = v
-            else:
-                j, name = joints.index(spec[1]), _ACTIVE_FIELDS[spec[2]]
-                if spec[2] in ("offset_deg", "amplitude_deg", "phase_deg"):
-                    v = np.radians(v)
-                elif spec[2] == "frequency_hz":
-                    v = 2.0 * math.pi * v
-                J[:, j, joint_column("active", name)] = v
-                kw["active"][(spec[1], name)] = v
+            else:  # ("joint", term, joint, key): converted below by the term itself
+                swept.setdefault((spec[1], spec[2]), {})[spec[3]] = v
+        # each swept term's rows, through the same conversion as a single run's (Term.row)
+        J = np.repeat(b.km.joints[None], G, axis=0)
+        kw["joint_terms"] = {}
+        for (name, joint), values in swept.items():
+            term = by_name(name)
+            row = term.row(SimpleNamespace(**(base_table(name, joint) | values)))
+            for p, x in zip(term.params, row, strict=True):
+                column = np.broadcast_to(np.asarray(x, dtype=float), (G,))
+                J[:, joints.index(joint), joint_column(name, p.name)] = column
+                kw["joint_terms"][(name, joint, p.name)] = column
         res = b.run(G, mass_kg=mass, height_m=height, solver=sim.integrator, dt=sim.dt_s,
                     duration=sim.duration_s, keep="every", save_every=every,
                     energy_check=sim.energy_check, workers=threads, **kw)

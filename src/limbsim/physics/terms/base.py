@@ -119,10 +119,10 @@ class Term:
         """Expressions of the potential energy the term stores (an elastic moment), J."""
         return []
 
-    def row(self, config: Any) -> tuple[float, ...]:
+    def row(self, config: Any) -> tuple[Any, ...]:
         """The kernel row (SI) of a scenario table for this term: by default its attributes
-        named after :attr:`params`."""
-        return tuple(float(getattr(config, p.name)) for p in self.params)
+        named after :attr:`params`. Values may be arrays (a sweep's variants)."""
+        return tuple(np.asarray(getattr(config, p.name), dtype=float) for p in self.params)
 
     # -- results ----------------------------------------------------------------------------
     def keeps(self, signal: str, row: np.ndarray) -> bool:

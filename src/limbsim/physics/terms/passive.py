@@ -73,12 +73,13 @@ def passive_damping(c, qd):  # type: ignore[no-untyped-def]
 ELASTIC_FIELDS = ("k1", "k2", "k3", "k4", "phi1", "phi2")
 
 
-def config_row(p: Any) -> tuple[float, ...]:
+def config_row(p: Any) -> tuple[Any, ...]:
     """The kernel row of a :class:`limbsim.model.passive_sets.PassiveParams` (degrees and the
-    course's degree-valued exponents turned into SI)."""
+    course's degree-valued exponents turned into SI); its values may be arrays (a sweep's
+    variants), which convert element by element."""
     scale = RAD2DEG if p.exponent_unit == "deg" else 1.0
-    return (p.c, p.k1, p.k2 * scale, p.k3, p.k4 * scale, math.radians(p.phi1_deg),
-            math.radians(p.phi2_deg))
+    return (p.c, p.k1, p.k2 * scale, p.k3, p.k4 * scale, np.radians(p.phi1_deg),
+            np.radians(p.phi2_deg))
 
 
 class Passive(Term):
@@ -97,7 +98,7 @@ class Passive(Term):
     example = {"joints": {"knee": {"passive": {"c": 0.5, "k1": 2.0, "k2": 3.0, "k3": 2.0, "k4": 3.0,
                                                "phi1_deg": 10.0, "phi2_deg": 100.0}}}}
 
-    def row(self, config: Any) -> tuple[float, ...]:
+    def row(self, config: Any) -> tuple[Any, ...]:
         return config_row(config)
 
     def present(self, rows: np.ndarray) -> Any:

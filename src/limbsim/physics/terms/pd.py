@@ -58,11 +58,12 @@ def pd_torque(kp, kd, limit, target, target_vel, q, qd):  # type: ignore[no-unty
 WAVE = ("offset", "amplitude", "omega", "phase")
 
 
-def config_row(a: Any) -> tuple[float, ...]:
-    """The kernel row of a scenario's ``[joints.<joint>.active]`` table (degrees, Hz -> SI)."""
+def config_row(a: Any) -> tuple[Any, ...]:
+    """The kernel row of a scenario's ``[joints.<joint>.active]`` table (degrees, Hz -> SI); its
+    values may be arrays (a sweep's variants)."""
     limit = math.inf if a.torque_limit_n_m is None else a.torque_limit_n_m
-    return (a.kp, a.kd, math.radians(a.offset_deg), math.radians(a.amplitude_deg),
-            2.0 * math.pi * a.frequency_hz, math.radians(a.phase_deg), limit)
+    return (a.kp, a.kd, np.radians(a.offset_deg), np.radians(a.amplitude_deg),
+            2.0 * math.pi * a.frequency_hz, np.radians(a.phase_deg), limit)
 
 
 class PD(Term):
@@ -81,7 +82,7 @@ class PD(Term):
                                               "amplitude_deg": 20.0, "frequency_hz": 0.5,
                                               "torque_limit_n_m": 8.0}}}}
 
-    def row(self, config: Any) -> tuple[float, ...]:
+    def row(self, config: Any) -> tuple[Any, ...]:
         return config_row(config)
 
     def present(self, rows: np.ndarray) -> Any:
