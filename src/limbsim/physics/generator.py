@@ -87,8 +87,9 @@ class Emitter:
         col = joint_column(term.name, field)
         return f"J[{(j * JOINT_WIDTH + col) * LANES} + l]" if self.lanes else f"J[{j}, {col}]"
 
-    def model_par(self, term: Term, k: int) -> str:
-        """The k-th parameter of model term ``term`` (shared by every lane)."""
+    def model_par(self, term: Term, field: str) -> str:
+        """Parameter ``field`` of model term ``term`` (shared by every lane)."""
+        k = [p.name for p in term.params].index(field)
         return f"km.model[{MODEL_OFFSET[term.name] + k}]"
 
     def state(self, term: Term, k: int) -> str:

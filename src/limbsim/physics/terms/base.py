@@ -89,6 +89,10 @@ class Term:
     moments: tuple[tuple[str, str], ...] = ()
     example: dict[str, Any] = {}
 
+    def column(self, rows: np.ndarray, name: str) -> np.ndarray:
+        """Parameter ``name`` of the term's rows (its column on the last axis)."""
+        return rows[..., [p.name for p in self.params].index(name)]
+
     # -- structure ------------------------------------------------------------------------
     def present(self, rows: np.ndarray) -> Any:
         """The term's part of the compiled structure from its rows: (N, n, width) for a joint

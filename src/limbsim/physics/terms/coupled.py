@@ -82,14 +82,14 @@ class Coupled(Term):
     example = {"coupled_passive": {"model": "riener-edrich-1999"}}
 
     def present(self, rows: np.ndarray) -> Any:
-        idx = tuple(int(i) for i in rows[:3])
+        idx = tuple(int(self.column(rows, f"{j}_index")) for j in JOINTS)
         return idx if max(idx) >= 0 else None
 
     def tag(self, key: Any) -> str:
         return "".join(str(i + 1) for i in key)
 
     def emit(self, g: Any, key: Any) -> None:
-        angles = [f"{g.q(i)} * passive.RAD2DEG" if i >= 0 else g.model_par(self, 3 + k)
+        angles = [f"{g.q(i)} * passive.RAD2DEG" if i >= 0 else g.model_par(self, f"{JOINTS[k]}_fixed_deg")
                   for k, i in enumerate(key)]
         g.line(f"mc0, mc1, mc2 = coupled.riener_edrich_1999({', '.join(angles)})")
         for k, i in enumerate(key):

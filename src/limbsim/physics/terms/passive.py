@@ -102,8 +102,9 @@ class Passive(Term):
         return config_row(config)
 
     def present(self, rows: np.ndarray) -> Any:
-        elastic = np.any((rows[:, :, 1] != 0.0) | (rows[:, :, 3] != 0.0), axis=0)
-        damping = np.any(rows[:, :, 0] != 0.0, axis=0)
+        elastic = np.any((self.column(rows, "k1") != 0.0) | (self.column(rows, "k3") != 0.0),
+                         axis=0)
+        damping = np.any(self.column(rows, "c") != 0.0, axis=0)
         if not (elastic.any() or damping.any()):
             return None
         return (tuple(bool(b) for b in elastic), tuple(bool(b) for b in damping))

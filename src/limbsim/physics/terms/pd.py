@@ -86,7 +86,7 @@ class PD(Term):
         return config_row(config)
 
     def present(self, rows: np.ndarray) -> Any:
-        on = np.any((rows[:, :, 0] != 0.0) | (rows[:, :, 1] != 0.0), axis=0)
+        on = np.any((self.column(rows, "kp") != 0.0) | (self.column(rows, "kd") != 0.0), axis=0)
         return tuple(bool(b) for b in on) if on.any() else None
 
     def time_inputs(self, g: Any, key: Any) -> list[str]:
@@ -120,7 +120,7 @@ class PD(Term):
             g.signal(j, "active_saturated", f"1.0 if sat{j} else 0.0")
 
     def keeps(self, signal: str, row: np.ndarray) -> bool:
-        return signal != "active_saturated" or bool(np.isfinite(row[6]))
+        return signal != "active_saturated" or bool(np.isfinite(self.column(row, "limit")))
 
 
 TERM = PD()

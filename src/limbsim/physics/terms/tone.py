@@ -32,7 +32,7 @@ class Tone(Term):
     table = True
 
     def present(self, rows: np.ndarray) -> Any:
-        on = np.any(rows[:, :, 0] != 0.0, axis=0)
+        on = np.any(self.column(rows, "torque_n_m") != 0.0, axis=0)
         return tuple(bool(b) for b in on) if on.any() else None
 
     def emit(self, g: Any, key: Any) -> None:
