@@ -258,8 +258,13 @@ def _print_run(result: Any, files: Sequence[Any]) -> None:
         print(f"settled at t = {result.settle_time_s:.3f} s")
     pend = result.extra.get("pendulum")
     if isinstance(pend, dict) and "relaxation_index" in pend:
-        print(f"pendulum: first flexion peak {pend.get('first_flexion_peak_deg', float('nan')):.1f} deg, "
-              f"relaxation index {pend['relaxation_index']:.2f}")
+        # a metric the trace does not have (an overdamped knee has no flexion peak) is None
+        def shown(key: str, form: str) -> str:
+            value = pend.get(key)
+            return "none" if value is None else format(value, form)
+
+        print(f"pendulum: first flexion peak {shown('first_flexion_peak_deg', '.1f')} deg, "
+              f"relaxation index {shown('relaxation_index', '.2f')}")
     for f in files:
         print(f"wrote {f}")
 

@@ -116,12 +116,12 @@ class Result:
         return path
 
     def write(self, out_dir: str | Path) -> Path:
-        """Write ``trajectory.csv`` and ``summary.json`` into ``out_dir`` (created)."""
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        self.write_csv(out_dir / "trajectory.csv")
-        self.write_summary(out_dir)
-        return out_dir
+        """Write ``trajectory.csv`` and ``summary.json`` into ``out_dir`` (created), atomically
+        (:func:`limbsim.io.outputs.write_run`, without figures)."""
+        from limbsim.io.outputs import write_run
+
+        write_run(self, out_dir, figures=False)
+        return Path(out_dir)
 
     def write_summary(self, out_dir: str | Path) -> Path:
         """Write ``summary.json`` into ``out_dir``."""

@@ -53,6 +53,9 @@ def plot_saved_run(path: str | Path, out_dir: str | Path | None = None, *,
         csv_path = csv_path / "trajectory.csv"
     if not csv_path.is_file():
         raise InputError("path", str(path), "a run folder with trajectory.csv, or a CSV file")
+    from limbsim.io.outputs import check_run_folder
+
+    check_run_folder(csv_path.parent)  # never redraw a folder that mixes two runs
     columns = read_trajectory(csv_path)
     summary: dict[str, Any] = {}
     summary_path = csv_path.parent / "summary.json"

@@ -1,0 +1,107 @@
+"""Faults a user meets: a run killed while it writes, a foreign summary.json, ordinary input
+that used to end in a traceback. Each test reproduces the fault and asserts what must hold."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from limbsim.cli import main
+from limbsim.errors import InputError
+from limbsim.io.outputs import check_run_folder
+
+RUN = [sys.executable, "-m", "limbsim", "run", "knee-pendulum", "--no-figures"]
+
+
+def _summary(folder: Path) -> dict:
+    return json.loads((folder / "summary.json").read_text())
+
+
+def test_a_run_killed_while_writing_leaves_the_previous_run_whole(tmp_path: Path) -> None:
+    """SIGKILL while the second run writes its (long) CSV: the folder still holds the first run,
+    whole and consistent, and the next run clears the dead run's staging folder."""
+    out = tmp_path / "k"
+    subprocess.run([*RUN, "--out", str(out)], check=True, capture_output=True)
+    before = _summary(out)
+    proc = subprocess.Popen([*RUN, "--out", str(out), "--set", "simulation.duration_s=1000"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    stage = tmp_path / f".k.partial-{proc.pid}"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        csv = stage / "trajectory.csv"
+        if csv.is_file() and csv.stat().st_size > 1_000_000:  # well into writing it
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the long run ended before it could be killed"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert _summary(out)["checksums"] == before["checksums"]
+    assert _summary(out)["solver"]["duration_s"] == 10.0
+    check_run_folder(out)  # every file is the first run's
+    assert stage.exists()  # the dead run's staging folder, outside the run folder
+    subprocess.run([*RUN, "--out", str(out), "--set", "simulation.duration_s=1"], check=True,
+                   capture_output=True)
+    assert not stage.exists() and _summary(out)["solver"]["duration_s"] == 1.0
+
+
+def test_a_folder_whose_files_disagree_with_its_summary_is_refused(tmp_path: Path,
+                                                                   capsys) -> None:
+    """As a run killed while its files were being moved in would leave it: `limbsim plot`
+    refuses to draw a trajectory that is not the one summary.json lists."""
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["run", "knee-pendulum", "--no-figures", "--out", str(a)]) == 0
+    assert main(["run", "knee-pendulum", "--no-figures", "--out", str(b),
+                 "--set", "joints.knee.passive.c=2"]) == 0
+    (a / "trajectory.csv").write_bytes((b / "trajectory.csv").read_bytes())
+    with pytest.raises(InputError, match="trajectory.csv is not the file summary.json lists"):
+        check_run_folder(a)
+    capsys.readouterr()
+    assert main(["plot", str(a)]) == 2
+    assert "run folder" in capsys.readouterr().err
+    assert not list(a.glob("*.png"))
+
+
+def test_files_limbsim_did_not_write_are_never_removed(tmp_path: Path) -> None:
+    """A summary.json that limbsim did not write lists a user's file: the user's file stays.
+    A file limbsim wrote but the user changed stays too; an unchanged figure of the earlier
+    run is removed when the new run writes none."""
+    u = tmp_path / "u"
+    u.mkdir()
+    (u / "results.xlsx").write_text("x")
+    (u / "summary.json").write_text(json.dumps({"files": ["results.xlsx"],
+                                                "checksums": {"results.xlsx": "0" * 64}}))
+    assert main(["run", "knee-pendulum", "--no-figures", "--out", str(u)]) == 0
+    assert (u / "results.xlsx").read_text() == "x"
+    assert main(["run", "knee-pendulum", "--out", str(u), "--set", "simulation.duration_s=1"]) == 0
+    assert (u / "knee.png").is_file() and (u / "pendulum.png").is_file()
+    (u / "pendulum.png").write_bytes(b"my annotated copy")
+    assert main(["run", "knee-pendulum", "--no-figures", "--out", str(u)]) == 0
+    assert not (u / "knee.png").exists()  # limbsim's own, unchanged: removed
+    assert (u / "pendulum.png").read_bytes() == b"my annotated copy"  # changed by the user: kept
+    assert (u / "results.xlsx").read_text() == "x"
+    check_run_folder(u)
+
+
+@pytest.mark.parametrize("override", ["joints.knee.passive.c=5", "simulation.duration_s=0.02"])
+def test_a_pendulum_without_a_flexion_peak_is_reported_not_a_traceback(override, tmp_path,
+                                                                       capsys) -> None:
+    """An overdamped or very short pendulum run has no flexion peak: the report says so (it
+    used to end in a TypeError after writing the files)."""
+    assert main(["run", "knee-pendulum", "--no-figures", "--out", str(tmp_path / "o"),
+                 "--set", override]) == 0
+    out = capsys.readouterr().out
+    assert "completed" in out
+    if override.startswith("joints"):
+        assert "first flexion peak none deg" in out
+
+
+def test_an_empty_out_is_an_error_not_the_working_directory(tmp_path, capsys) -> None:
+    assert main(["run", "knee-pendulum", "--no-figures", "--out", ""]) == 2
+    assert "--out" in capsys.readouterr().err
