@@ -109,7 +109,7 @@ def run_sweep(spec: str | os.PathLike[str] | Mapping[str, Any] | SweepPlan,
     def finished(index: int, table: Any) -> None:
         nonlocal new_runs
         path = part_path(out, index)
-        _write_atomic(table, path)
+        _write_atomic(table, path, plan, index)
         computed.append(index)
         new_runs += table.num_rows
         if on_chunk:
