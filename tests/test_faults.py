@@ -163,3 +163,35 @@ def test_a_garbage_manifest_is_rebuilt_from_the_parts_of_this_sweep(tmp_path: Pa
     again = run_sweep(SWEEP, out)
     assert again.computed == [] and _same_rows(read_sweep(out), reference)
     assert json.loads((out / "sweep.json").read_text())["n_runs"] == 6
+
+
+# -- a damping-only joint --------------------------------------------------------------------
+BARE = {"model": "knee", "subject": {"mass_kg": 70.0, "height_m": 1.72},
+        "initial": {"knee_deg": 30.0}, "simulation": {"duration_s": 2.0}}
+
+
+@pytest.mark.parametrize("passive", [
+    {"c": 0.5},
+    {"c": 0.5, "k1": 0.0, "k2": 0.0, "k3": 0.0, "k4": 0.0, "phi1_deg": 0.0, "phi2_deg": 0.0}])
+def test_a_damping_only_joint_can_be_written_plainly(passive) -> None:
+    """Springs that are off need no rate or limit; both forms give the same damped swing, with no
+    elastic moment, and the damping dissipates what the swing loses."""
+    import limbsim
+    from limbsim.model.scenario import scenario_from_dict
+
+    res = limbsim.run(scenario_from_dict({**BARE, "joints": {"knee": {"passive": passive}}}))
+    assert not res["knee_passive_elastic_torque_n_m"].any()
+    assert res["dissipated_energy_j"][-1] > 0.0
+    reference = limbsim.run(scenario_from_dict({**BARE, "joints": {"knee": {"passive": {"c": 0.5}}}}))
+    assert (res["knee_deg"] == reference["knee_deg"]).all()
+
+
+@pytest.mark.parametrize("passive, key", [({"c": 0.5, "k1": 3.0}, "k2"),
+                                          ({"k3": 2.0, "k4": 1.0}, "phi2_deg"),
+                                          ({}, "c")])
+def test_a_spring_that_is_on_needs_its_rate_and_limit(passive, key) -> None:
+    from limbsim.model.scenario import scenario_from_dict
+
+    with pytest.raises(InputError) as err:
+        scenario_from_dict({**BARE, "joints": {"knee": {"passive": passive}}})
+    assert err.value.field == f"joints.knee.passive.{key}"

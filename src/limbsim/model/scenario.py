@@ -241,7 +241,7 @@ class Scenario(_Table):
                                f"a set with a {joint} row: " + ", ".join(sets_with_joint(joint)),
                                f"{preset} has rows for {', '.join(PASSIVE_SETS[preset])}")
             p = table.passive.resolve(joint)
-            if not p.phi1_deg < p.phi2_deg:
+            if p.k1 and p.k3 and not p.phi1_deg < p.phi2_deg:  # both springs on
                 raise _Invalid(f"{where}.phi1_deg", p.phi1_deg,
                                f"less than phi2_deg = {p.phi2_deg:g} deg (the lower limit must lie "
                                "below the upper limit)")

@@ -103,8 +103,12 @@ class EnvironmentConfig(_Table):
 class PassiveConfig(_Table):
     """``[joints.<joint>.passive]``: a named preset, explicit values, or a preset with overrides.
 
-    Without a preset all of c k1 k2 k3 k4 phi1_deg phi2_deg are required; exponent_unit then
-    defaults to ``"rad"``. See :mod:`limbsim.model.passive_sets` for the form and the units.
+    Without a preset, give the damping ``c`` and/or the springs that are on: a spring whose
+    amplitude (``k1``, ``k3``) is omitted or 0 is off, and then its rate and limit do not matter
+    and may be omitted (a damping-only joint is ``c`` alone); a spring that is on needs its rate
+    and limit (k1 with k2 and phi1_deg, k3 with k4 and phi2_deg). Omitted values are 0.
+    exponent_unit defaults to ``"rad"``. See :mod:`limbsim.model.passive_sets` for the form and
+    the units.
     """
 
     preset: str | None = _field(None, allowed="a set of limbsim.model.passive_sets.PASSIVE_SETS",
@@ -131,12 +135,20 @@ class PassiveConfig(_Table):
     @model_validator(mode="after")
     def _complete(self) -> PassiveConfig:
         if self.preset is None:
-            for key in _PASSIVE_KEYS:
-                if getattr(self, key) is None:
-                    info = type(self).model_fields[key]
-                    raise _Invalid(key, _MISSING, _allowed_of(info) or "a number",
-                                   "required when no preset is given; or set preset = one of "
-                                   + ", ".join(PASSIVE_SETS))
+            if all(getattr(self, key) is None for key in ("c", "k1", "k3")):
+                raise _Invalid("c", _MISSING, _allowed_of(type(self).model_fields["c"]) or "",
+                               "give c (damping) and/or a spring (k1 with k2 and phi1_deg, k3 "
+                               "with k4 and phi2_deg), or set preset = one of "
+                               + ", ".join(PASSIVE_SETS))
+            for amplitude, rate, limit in (("k1", "k2", "phi1_deg"), ("k3", "k4", "phi2_deg")):
+                if not getattr(self, amplitude):
+                    continue  # the spring is off: its rate and limit do not matter
+                for key in (rate, limit):
+                    if getattr(self, key) is None:
+                        info = type(self).model_fields[key]
+                        raise _Invalid(key, _MISSING, _allowed_of(info) or "a number",
+                                       f"required when {amplitude} > 0 (the spring is on) and "
+                                       "no preset is given")
         elif self.preset not in PASSIVE_SETS:
             hint = _did_you_mean(self.preset, tuple(PASSIVE_SETS))
             if self.preset in COUPLED_PASSIVE_MODELS:
@@ -150,7 +162,7 @@ class PassiveConfig(_Table):
         explicit = {k: getattr(self, k) for k in (*_PASSIVE_KEYS, "exponent_unit")
                     if getattr(self, k) is not None}
         if self.preset is None:
-            return PassiveParams(**explicit)
+            return PassiveParams(**({k: 0.0 for k in _PASSIVE_KEYS} | explicit))
         return dataclasses.replace(PASSIVE_SETS[self.preset][joint], **explicit)
 
 
