@@ -25,8 +25,10 @@ Layout, with defaults (angles in degrees at the edges, SI inside the simulator):
 
     [joints.knee.passive]           # optional; no table = no passive moment at that joint
     preset = "davy-audu-1987"       # a set of limbsim.model.passive_sets.PASSIVE_SETS, or omit it and
-    c = 1.0                         # give all of c k1 k2 k3 k4 phi1_deg phi2_deg; explicit keys
-    k1 = 10.5                       # override the preset's values
+    c = 1.0                         # give c and the springs that are on (k1 with k2, phi1_deg;
+    k1 = 10.5                       # k3 with k4, phi2_deg; a spring omitted or 0 is off, so
+                                    # c alone is a damping-only joint); explicit keys override
+                                    # the preset's values
     k2 = 11.8
     k3 = 3.1
     k4 = 5.9
