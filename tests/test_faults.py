@@ -195,3 +195,40 @@ def test_a_spring_that_is_on_needs_its_rate_and_limit(passive, key) -> None:
     with pytest.raises(InputError) as err:
         scenario_from_dict({**BARE, "joints": {"knee": {"passive": passive}}})
     assert err.value.field == f"joints.knee.passive.{key}"
+
+
+# -- traces ----------------------------------------------------------------------------------
+def _trace(path: Path, angles, column: str = "knee_deg") -> Path:
+    import numpy as np
+
+    t = np.arange(len(angles)) * 0.01
+    path.write_text(f"time_s,{column}\n" + "".join(f"{a},{b}\n" for a, b in zip(t, angles)))
+    return path
+
+
+def test_a_trace_with_absurd_angles_is_an_error_naming_the_sample(tmp_path, capsys) -> None:
+    """1e200 deg used to be fitted (with a screen of RuntimeWarnings) and reported."""
+    import numpy as np
+
+    csv = _trace(tmp_path / "huge.csv", 1e200 * np.cos(np.arange(800) * 0.01))
+    assert main(["fit", "pendulum", str(csv), "--height", "1.72", "--mass", "70"]) == 2
+    err = capsys.readouterr().err
+    assert "knee_deg[0]" in err and "-180 to 360 deg" in err and "Traceback" not in err
+
+
+def test_radians_in_a_degree_column_get_one_warning(tmp_path, capsys) -> None:
+    import numpy as np
+
+    t = np.arange(800) * 0.01
+    csv = _trace(tmp_path / "rad.csv", 1.2 * np.exp(-t / 3) * np.cos(2 * np.pi * t / 1.2) + 1.5)
+    with pytest.warns(UserWarning, match="looks like radians") as caught:
+        from limbsim.analysis.pendulum import pendulum_metrics, read_trace
+
+        pendulum_metrics(*read_trace(csv))
+    assert len({str(w.message) for w in caught}) == 1
+    rad = _trace(tmp_path / "ok_rad.csv", np.radians(60 * np.cos(t)), column="knee_rad")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a radian column in radians: no warning
+        read_trace(rad)

@@ -30,6 +30,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import warnings
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -231,12 +232,19 @@ def _short(x: Any) -> Any:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
+#: A knee angle beyond these, deg, is no knee angle (more than a turn): a unit or column mix-up.
+ANGLE_LIMITS_DEG = (-180.0, 360.0)
+
+
 def check_trace(time_s: ArrayLike, angle: ArrayLike, *, time_field: str = "time_s",
-                angle_field: str = "knee_deg") -> tuple[Array, Array]:
+                angle_field: str = "knee_deg", deg_per_unit: float = 1.0
+                ) -> tuple[Array, Array]:
     """Return (t, angle) as float arrays if they form a valid trace, else raise InputError.
 
-    A valid trace has at least :data:`MIN_SAMPLES` samples, equal lengths, finite values and
-    strictly increasing times. Errors name the field and, where it helps, the sample index."""
+    A valid trace has at least :data:`MIN_SAMPLES` samples, equal lengths, finite values within
+    :data:`ANGLE_LIMITS_DEG` (``angle`` times ``deg_per_unit``), and strictly increasing times.
+    Errors name the field and, where it helps, the sample index. A trace in degrees whose every
+    angle lies within +-pi gets a warning that it looks like radians."""
     t = _as_vector(time_s, time_field)
     y = _as_vector(angle, angle_field)
     if t.shape[0] < MIN_SAMPLES:
@@ -249,6 +257,19 @@ def check_trace(time_s: ArrayLike, angle: ArrayLike, *, time_field: str = "time_
         if bad.size:
             i = int(bad[0])
             raise InputError(f"{name}[{i}]", float(a[i]), "finite numbers (no NaN or infinity)")
+    lo, hi = ANGLE_LIMITS_DEG
+    bad = np.flatnonzero((y * deg_per_unit < lo) | (y * deg_per_unit > hi))
+    if bad.size:
+        i = int(bad[0])
+        unit = "deg" if deg_per_unit == 1.0 else "rad"
+        raise InputError(f"{angle_field}[{i}]", float(y[i]),
+                         f"a knee angle within {lo:g} to {hi:g} deg (one turn)",
+                         f"the column is read in {unit}; is it the angle, in that unit?")
+    if deg_per_unit == 1.0 and np.ptp(y) > 0.0 and np.all(np.abs(y) <= math.pi):
+        # one text and one place: shown once though the trace is checked again downstream
+        warnings.warn(f"every angle of the trace lies within +-pi ({float(y.min()):.3g} to "
+                      f"{float(y.max()):.3g} deg): it looks like radians in a degree column "
+                      "(name the column *_rad if so)", stacklevel=1)
     dt = np.diff(t)
     bad = np.flatnonzero(dt <= 0.0)
     if bad.size:
@@ -516,7 +537,8 @@ def read_trace(path: str | os.PathLike[str], angle_column: str | None = None
                 out[r] = float(cell)
             except ValueError:
                 raise InputError(f"{p}:{name}", cell, f"a number (line {line_no})") from None
-    t, a = check_trace(t, a, time_field=f"{p}:time_s", angle_field=f"{p}:{column}")
+    t, a = check_trace(t, a, time_field=f"{p}:time_s", angle_field=f"{p}:{column}",
+                       deg_per_unit=scale)
     return t, a * scale
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, NoReturn
@@ -567,9 +568,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``limbsim`` command with ``argv`` (default ``sys.argv[1:]``); return the exit code.
 
     0 on success (and for ``--help``), 2 for a user mistake (one line on stderr), 1 for another
-    limbsim error.
+    limbsim error, 130 when interrupted (Ctrl+C). No traceback reaches the user: an unexpected
+    error is one line too, and ``LIMBSIM_DEBUG=1`` shows its traceback.
     """
     parser = build_parser()
+    # a warning is one line for the user, like an error (not Python's file:line form)
+    warnings.formatwarning = lambda message, *_, **__: f"{PROG}: warning: {message}\n"
     try:
         args = parser.parse_args(None if argv is None else list(argv))
     except UsageError as exc:
@@ -595,4 +599,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f" {exc.filename}" if exc.filename else ""
         print(f"{PROG}: error: cannot use the path{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # a sweep's finished chunks and a run's old folder are kept
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: one line for the user, the traceback on request
+        if os.environ.get("LIMBSIM_DEBUG"):
+            raise
+        print(f"{PROG}: internal error: {type(exc).__name__}: {exc} (a limbsim bug; "
+              "LIMBSIM_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
     return code
