@@ -202,7 +202,8 @@ def _trace(path: Path, angles, column: str = "knee_deg") -> Path:
     import numpy as np
 
     t = np.arange(len(angles)) * 0.01
-    path.write_text(f"time_s,{column}\n" + "".join(f"{a},{b}\n" for a, b in zip(t, angles)))
+    rows = "".join(f"{a},{b}\n" for a, b in zip(t, angles, strict=True))
+    path.write_text(f"time_s,{column}\n" + rows)
     return path
 
 

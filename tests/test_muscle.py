@@ -219,3 +219,34 @@ def test_stimulus_csv_errors_name_the_file_and_column(tmp_path):
                                            f"stimulation.csv_path={path}"])
         msg = str(err.value)
         assert words in msg and ("stimulation.csv_path" in msg or str(path) in msg)
+
+
+def test_a_muscle_on_any_joint_of_a_chain_reaches_the_columns():
+    """A muscle at the leg's knee (joint 1 of 3, one muscle): its columns, no index mix-up
+    between the joint and the muscle."""
+    leg = limbsim.build_chain("leg", limbsim.Subject(70, 1.72), "winter", 9.81)
+    res = limbsim.simulate(leg, initial_deg={"hip": 30.0, "knee": 60.0}, dt=1e-3, duration=0.5,
+                           muscle=Muscle(joint="knee"), stimulation=Stimulation("step"))
+    assert res["knee_muscle_torque_n_m"].min() < -10.0
+    assert "hip_muscle_torque_n_m" not in res.columns and "activation_a" in res.columns
+
+
+def test_a_pid_drives_a_flexor_towards_its_target_too():
+    """The closed loop stimulates in the muscle's own direction: a flexor (direction +1) on PID
+    holds the shank swung back under the seat (110 deg, against gravity), as an extensor holds it
+    raised (30 deg)."""
+    from limbsim.io.outputs import is_pendulum_run
+
+    knee = limbsim.build_chain("knee", limbsim.Subject(70, 1.72), "winter", 9.81)
+    kw = dict(passive=KNEE_PASSIVE, dt=1e-3, duration=6.0)
+    pid = dict(kp=1.0, ki=2.0, kd=0.4)
+    flexor = limbsim.simulate(knee, initial_deg={"knee": 90.0}, **kw, muscles=[
+        (Muscle(name="hamstrings", direction=1.0, optimal_angle_deg=110.0),
+         Stimulation("pid", **{**pid, "target_deg": 110.0}))])
+    extensor = limbsim.simulate(knee, initial_deg={"knee": 90.0}, **kw, muscles=[
+        (Muscle(name="quadriceps"), Stimulation("pid", **{**pid, "target_deg": 30.0}))])
+    assert flexor["knee_deg"][-1] == pytest.approx(110.0, abs=1.0)
+    assert extensor["knee_deg"][-1] == pytest.approx(30.0, abs=1.0)
+    two = limbsim.simulate(knee, initial_deg={"knee": 20.0}, **kw, muscles=[
+        (Muscle(name="hamstrings", direction=1.0), None), (Muscle(name="quadriceps"), None)])
+    assert not is_pendulum_run(two)  # several muscles: no pendulum test

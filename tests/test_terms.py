@@ -85,7 +85,7 @@ def test_every_term_reaches_columns_energy_account_and_schema(term) -> None:
         if e.term == term.name and e.kind == "own":
             assert e.name.split("_")[0] in names
     if term.energy is not None:
-        column, sign = term.energy
+        column, sign, _ = term.energy
         assert column in res.columns and column in layout.names
         assert sign in (1.0, -1.0)
     # the energy account T + V + U + dissipated - work is constant to the integrator's accuracy

@@ -100,7 +100,7 @@ def simulate_payload(data: Any, max_samples: int = DEFAULT_MAX_SAMPLES,
         An invalid scenario or one over the budgets.
     """
     from limbsim.io.outputs import analyse
-    from limbsim.physics.terms import MOMENTS
+    from limbsim.physics.terms import ENERGY, MOMENTS
     from limbsim.sim.simulation import run
 
     t0 = time.perf_counter()
@@ -125,6 +125,7 @@ def simulate_payload(data: Any, max_samples: int = DEFAULT_MAX_SAMPLES,
                     "max_samples": max_samples},
         "columns": columns,
         "moments": [(signal, label) for _, signal, label in MOMENTS],
+        "energy": ENERGY,
         "geometry": geometry(sc, result, idx, encoding),
         "summary": result.summary(),
     }

@@ -101,6 +101,9 @@ class SimulateResponse(BaseModel):
     samples: Samples
     columns: dict[str, str | list[float | None]] = Field(
         description="Column name (unit in the name, as in trajectory.csv) -> series.")
+    energy: list[tuple[str, str]] = Field(
+        description="(column, label) of the energy account's columns a run may have, the total "
+                    "last.")
     moments: list[tuple[str, str]] = Field(
         description="(column suffix, label) of every joint-moment term, in summation order, "
                     "then gravity and net: the columns <joint>_<suffix> a run may have.")

@@ -36,7 +36,7 @@ from limbsim.sim.result import Result
 
 def is_pendulum_run(result: Result) -> bool:
     """A seated-knee run without a muscle: the pendulum test, whose metrics are computed."""
-    return result.joints == ("knee",) and "activation_a" not in result.columns
+    return result.joints == ("knee",) and "muscle_work_j" not in result.columns
 
 
 def analyse(result: Result) -> Any:

@@ -27,7 +27,6 @@ from limbsim.physics.terms.muscle import (
     M_KPE,
     M_LOPT,
     M_MUMIN,
-    M_ON,
     M_PE_ON,
     M_PHIMAX,
     M_QOPT,
@@ -156,7 +155,6 @@ class Muscle:
     def row(self, joint_index: int) -> np.ndarray:
         """The kernel's muscle row (layout M_*)."""
         r = np.zeros(MUSCLE_ROW)
-        r[M_ON] = 1.0
         r[M_JOINT] = joint_index
         r[M_DIR] = self.direction
         r[M_FMAX] = self.fmax_n

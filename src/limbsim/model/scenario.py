@@ -139,7 +139,7 @@ from limbsim.model.tables import (
     _field,
     _Table,
 )
-from limbsim.sim.solvers import INTEGRATORS
+from limbsim.physics.methods import INTEGRATORS
 
 __all__ = [
     "INTEGRATORS",

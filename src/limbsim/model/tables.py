@@ -24,8 +24,8 @@ from limbsim.model.chain import MODEL_JOINTS
 from limbsim.model.input_errors import _MISSING, _allowed_of, _did_you_mean, _Invalid
 from limbsim.model.passive_sets import COUPLED_PASSIVE_MODELS, PASSIVE_SETS, PassiveParams
 from limbsim.model.subject import check_height_m, check_mass_kg
+from limbsim.physics.methods import INTEGRATORS
 from limbsim.physics.terms import JOINT_TERMS
-from limbsim.sim.solvers import INTEGRATORS
 
 #: Largest number of steps (duration_s / dt_s) a scenario may ask for.
 MAX_STEPS = 50_000_000

@@ -40,7 +40,7 @@ from limbsim.physics.model import KernelModel, Structure
 BEGIN, END = "# <generated>\n", "# </generated>\n"
 
 #: The step functions of the template (single run, lanes) for each fixed-step method of
-#: :data:`limbsim.sim.solvers.FIXED_STEP`.
+#: :data:`limbsim.physics.methods.FIXED_STEP`.
 STEPS = {"rk4": ("step_rk4", "step_rk4_lanes"),
          "semi-implicit-euler": ("step_semi_implicit_euler", "step_semi_implicit_euler_lanes")}
 #: The copy whose method-independent functions (signals, torques, the adaptive solvers' rhs)
@@ -60,7 +60,7 @@ def module_source(structure: Structure, method: str = DEFAULT_METHOD) -> str:
                          f"{', '.join(STEPS)}")
     template = (Path(__file__).with_name("kernels.py")).read_text()
     if template.count(BEGIN) != 1 or template.count(END) != 1:
-        raise RuntimeError("limbsim/kernels.py must hold the generated block's markers once")
+        raise RuntimeError("limbsim/physics/kernels.py must hold the generated block's markers once")
     head, rest = template.split(BEGIN)
     tail = rest.split(END)[1]
     generated = generator.module_source(structure)

@@ -11,8 +11,9 @@ For a :class:`limbsim.physics.model.Structure` this writes the Python source of
   :data:`limbsim.physics.model.LANES` lanes, flat arrays (state row r of lane l at
   ``r * LANES + l``, ``km`` a :class:`~limbsim.physics.model.LaneModel`), a branch-free loop
   that LLVM vectorizes across lanes;
-- ``stored_energy``, ``energy_balance``, ``energy_tolerance`` and ``energy_columns``: the
-  energy account T + V + U + dissipated - work of :func:`energy_columns_of`.
+- ``stored_energy``, ``energy_balance`` and ``energy_columns``: the energy account
+  T + V + U + dissipated - work of :func:`energy_columns_of` (the template's
+  ``energy_tolerance`` builds on them).
 
 Unrolled for n, every state and term is a local that stays in a register, and absent terms are
 not in the code at all (2.5-3x faster than loops over arrays). The generator itself writes only
@@ -270,7 +271,7 @@ def energy_columns_of(st: Structure) -> list[str]:
 def energy_source(st: Structure) -> str:
     """Source of the energy account of ``st``: ``stored_energy(km, x)`` = (T, V, U),
     ``energy_balance(km, x)`` = T + V + U + dissipated - work (constant for an exact solution),
-    ``energy_tolerance(km, x0, fraction)`` and ``energy_columns(km, X, out)``."""
+    and ``energy_columns(km, X, out)``."""
     n = st.n
     layout = StateLayout.of(st)
     g = Emitter(st)

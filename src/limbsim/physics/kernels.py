@@ -18,9 +18,9 @@ from numba import prange
 
 from limbsim._jit import kernel, njit
 from limbsim.physics import dynamics, elementary  # noqa: F401 (used by the generated code)
+from limbsim.physics.methods import ENERGY_CHECK_EVERY, RK4_A, RK4_B
 from limbsim.physics.model import LANES, KernelModel, LaneModel
 from limbsim.physics.status import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR
-from limbsim.sim.solvers import ENERGY_CHECK_EVERY, RK4_A, RK4_B
 
 
 @kernel()

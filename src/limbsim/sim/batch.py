@@ -1,8 +1,8 @@
 """Many variants of one model in one call, on every core: the batch path of the same kernels.
 
 A :class:`Batch` is built from a base scenario (or chain and force parameters). Each variant may
-change the subject (body mass and height), the initial state, any passive or PD parameter, the
-muscle and the stimulation. Each variant is integrated by
+change the subject (body mass and height), the initial state, any parameter of any joint term
+(passive, PD, tone, ...) and the first muscle's parameters. Each variant is integrated by
 :func:`limbsim.physics.kernels.integrate_fixed` itself (one kernel family, no second implementation), in
 parallel over variants with ``numba.prange``, in chunks so that memory stays bounded whatever N.
 The kernels are compiled for the union of the variants' terms (:class:`limbsim.physics.model.Structure`):
@@ -205,6 +205,8 @@ class Batch:
         for (term, joint, field), value in (fields | dict(joint_terms or {})).items():
             J[:, chain.joints.index(joint), joint_column(term, field)] = _per_variant(value, N, 0)
         MU = np.repeat(self.km.muscles[None], N, axis=0)
+        if muscle and not MU.shape[1]:
+            raise ValueError("muscle: the batch's model has no muscle to vary")
         for index, value in (muscle or {}).items():
             MU[:, 0, index] = _per_variant(value, N, 0)
         ST = np.repeat(self.km.stimulation[None], N, axis=0)

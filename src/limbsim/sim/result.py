@@ -175,8 +175,10 @@ def build_columns(km: KernelModel, joints: tuple[str, ...], muscles: tuple[str, 
         if c.term is None:
             return True
         term = by_name(c.term)
-        if term.scope == "muscle":
+        if c.scope == "muscle":  # a muscle's own signal: its stimulation row decides
             return term.keeps(c.name, km.stimulation[c.at])
+        if term.scope != "joint":  # a joint signal of a muscle or model term (moments)
+            return True
         return term.keeps(c.name, term_rows(term, km.joints)[c.at])
 
     # per joint: the acceleration first, then the terms' moments, then gravity and the net

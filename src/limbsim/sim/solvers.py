@@ -25,23 +25,18 @@ import numpy as np
 
 from limbsim._jit import njit
 from limbsim.physics import codegen, dynamics
+from limbsim.physics.methods import (  # noqa: F401 (re-exported: the solvers' names)
+    ADAPTIVE,
+    ENERGY_CHECK_EVERY,
+    ENERGY_GROWTH_TOL,
+    FIXED_STEP,
+    INTEGRATORS,
+    ORDER,
+    RK4_A,
+    RK4_B,
+)
 from limbsim.physics.model import KernelModel, StateLayout, Structure
 from limbsim.physics.status import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR
-
-FIXED_STEP = ("rk4", "semi-implicit-euler")
-ADAPTIVE = ("DOP853", "Radau", "LSODA")
-INTEGRATORS = FIXED_STEP + ADAPTIVE
-
-#: Order of accuracy of each fixed-step method (tests check the observed order against it).
-ORDER = {"rk4": 4, "semi-implicit-euler": 1}
-
-#: Allowed growth of the energy account, as a fraction of the model's energy scale (the sum of
-#: its gravity constants plus the initial kinetic and elastic energy), before a run is declared
-#: diverging. RK4 at 1 ms keeps the account to ~1e-9 of the scale; semi-implicit Euler
-#: oscillates by O(dt) without drift.
-ENERGY_GROWTH_TOL = 0.05
-#: Check the energy account every this many steps (it costs about one right-hand side).
-ENERGY_CHECK_EVERY = 16
 
 
 @dataclass(frozen=True)
@@ -58,11 +53,6 @@ class Integration:
     wall_time_s: float
 
 
-#: The classical Runge-Kutta method as data: stage weights a (each stage uses the previous
-#: stage's slope only, so its Butcher matrix is the diagonal below it) and weights b. The stage
-#: times are t, t + dt/2, t + dt/2 and t_{k+1} (see limbsim.physics.kernels.step_rk4).
-RK4_A = np.array([0.0, 0.5, 0.5, 1.0])
-RK4_B = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
 
 
 _MESSAGES = {

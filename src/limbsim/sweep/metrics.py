@@ -9,7 +9,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from limbsim.analysis.pendulum_batch import PENDULUM_COLUMNS, pendulum_metrics_batch
-from limbsim.physics.terms import MOMENTS
 
 if TYPE_CHECKING:
     from limbsim.sweep.plan import SweepPlan
@@ -17,9 +16,6 @@ if TYPE_CHECKING:
 
 #: The metric groups of ``[output] metrics``.
 METRICS = ("final_state", "pendulum", "peak_torques", "settle_time")
-#: Torque terms of ``peak_torques`` (the optional ones only when the scenario has them): every
-#: registered term with a joint moment, gravity and the net moment.
-TORQUE_TERMS = tuple(dict.fromkeys(term for term, _, _ in MOMENTS))
 
 
 def settle_times(t: np.ndarray, qd_deg_s: np.ndarray, threshold_deg_s: float,

@@ -118,25 +118,36 @@ class SweepPlan:
     @property
     def pendulum_applies(self) -> bool:
         """The seated knee without a muscle (the pendulum test)."""
-        return self.base["model"] == "knee" and "muscle" not in self.base and not any(
+        return self.base["model"] == "knee" and not any(
+            key in self.base for key in ("muscle", "muscles")) and not any(
             k.startswith("muscle") for k in self.keys)
 
     @property
     def torque_terms(self) -> dict[str, tuple[str, ...]]:
-        """Torque terms reported per joint under ``peak_torques``."""
+        """Torque terms reported per joint under ``peak_torques``: every registered term's
+        moment the base scenario or a swept key gives the joint (the passive one always), then
+        gravity and the net moment (the registry's order, limbsim.physics.terms.MOMENTS)."""
+        from limbsim.physics.terms import MOMENTS, by_name
+
+        spanned = {m.get("joint", "knee") for m in [self.base.get("muscle") or {}]
+                   if "muscle" in self.base}
+        spanned |= {m.get("joint", "knee") for m in self.base.get("muscles") or []}
         out = {}
         for j in self.joints:
-            terms = ["passive", "gravity"]
             table = self.base.get("joints", {}).get(j, {})
-            if "active" in table or any(k.startswith(f"joints.{j}.active") for k in self.keys):
-                terms.append("active")
-            if "coupled_passive" in self.base or any(k.startswith("coupled_passive")
-                                                     for k in self.keys):
-                terms.append("coupled")
-            muscle = self.base.get("muscle")
-            if muscle is not None and muscle.get("joint", "knee") == j:
-                terms.append("muscle")
-            terms.append("net")
+            terms = []
+            for name in dict.fromkeys(term for term, _, _ in MOMENTS):
+                if name in ("passive", "gravity", "net"):
+                    terms.append(name)
+                elif name == "muscle":
+                    if j in spanned:
+                        terms.append(name)
+                elif by_name(name).scope == "joint":
+                    if name in table or any(k.startswith(f"joints.{j}.{name}.") for k in self.keys):
+                        terms.append(name)
+                elif "coupled_passive" in self.base or any(k.startswith("coupled_passive")
+                                                           for k in self.keys):
+                    terms.append(name)
             out[j] = tuple(terms)
         return out
 

@@ -33,7 +33,7 @@ class Trajectories:
         repeats its last state.
     torques
         Term name -> (G, S, n) joint torques, N m: the terms of
-        :data:`~limbsim.sweep.metrics.TORQUE_TERMS` but ``net`` that the model has (a missing
+        :attr:`~limbsim.sweep.plan.SweepPlan.torque_terms` but ``net`` that the model has (a missing
         term is zero).
     status
         (G,) status names.

@@ -12,6 +12,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from limbsim.errors import InputError
+from limbsim.model.chain import MODEL_JOINTS
 from limbsim.views.style import (
     TIME_LABEL,
     TORQUE_TERMS,
@@ -23,13 +24,10 @@ from limbsim.views.style import (
     plot_column,
 )
 
-_JOINTS = {"arm": ("shoulder", "elbow", "wrist"), "leg": ("hip", "knee", "ankle"),
-           "knee": ("knee",)}
-
 
 def joints_of(cols: Mapping[str, Any], kind: str) -> tuple[str, ...]:
     """The joints of a ``kind`` (arm, leg) whose angle is among the columns, proximal first."""
-    joints = tuple(j for j in _JOINTS[kind] if f"{j}_deg" in cols)
+    joints = tuple(j for j in MODEL_JOINTS[kind] if f"{j}_deg" in cols)
     if not joints:
         raise InputError("columns", ", ".join(list(cols)[:6]), f"joint angles of the {kind}")
     return joints

@@ -145,8 +145,9 @@ def write_result_figures(result: Any, out_dir: str | Path, *, formats: Sequence[
     kind = model.get("kind") or infer_kind(result.columns)
     muscle = None
     scenario = getattr(result, "scenario", None)
-    if scenario is not None and getattr(scenario, "muscle", None) is not None:
-        muscle = scenario.muscle.build()
+    channels = scenario.muscle_channels() if scenario is not None else []
+    if channels:  # the (first) muscle's own curves
+        muscle = channels[0][0]
     title = run_title(model, getattr(scenario, "description", None), result.status, result.message)
     return write_figures(result.columns, out_dir, kind=kind, formats=formats, pendulum=pendulum,
                          muscle=muscle, title=title, dpi=dpi)

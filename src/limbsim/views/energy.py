@@ -7,17 +7,17 @@ from collections.abc import Mapping
 import numpy as np
 from matplotlib.figure import Figure
 
+from limbsim.physics.terms import ENERGY
 from limbsim.views.style import TIME_LABEL, add_grid, heading, label_axes, new_figure, plot_column
 
 #: Energy-account columns: name, legend label, colour.
-ENERGY_TERMS = (("kinetic_energy_j", "kinetic T", "tab:blue"),
-                ("potential_energy_j", "gravitational V", "tab:orange"),
-                ("elastic_energy_j", "passive elastic U", "tab:purple"),
-                ("dissipated_energy_j", "dissipated (damping)", "tab:brown"),
-                ("active_work_j", "work of PD torques", "tab:red"),
-                ("coupled_work_j", "work of coupled moments", "tab:pink"),
-                ("muscle_work_j", "work of the muscle", "teal"),
-                ("total_energy_j", "total T + V + U + dissipated - work", "black"))
+#: Colours of the energy columns, in the order of limbsim.physics.terms.ENERGY.
+_ENERGY_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:red", "tab:pink",
+                   "teal", "tab:olive", "tab:cyan", "tab:gray")
+#: The energy account's columns: name, legend label, colour (the registry's, the total black).
+ENERGY_TERMS = tuple((name, label, "black" if name == "total_energy_j"
+                      else _ENERGY_COLOURS[k % len(_ENERGY_COLOURS)])
+                     for k, (name, label) in enumerate(ENERGY))
 
 
 def energy_figure(cols: Mapping[str, np.ndarray], *, title: str | None = None) -> Figure:

@@ -37,11 +37,23 @@ KNEE_PANELS = ("knee_angle", "knee_velocity", "muscle_torque", "gravity_torque",
 NO_MUSCLE = "no muscle"
 
 
+def muscle_names(cols: Mapping[str, Any]) -> list[str]:
+    """The muscles of a run's columns: their names (prefixes of ``<name>_activation_a``) when
+    there are several, ``["muscle"]`` for a lone muscle's unprefixed columns, else none."""
+    names = [c[: -len("_activation_a")] for c in cols if c.endswith("_activation_a")]
+    return names or (["muscle"] if "activation_a" in cols else [])
+
+
 def knee_figure(cols: Mapping[str, np.ndarray], *, muscle: Any = None,
                 title: str | None = None) -> Figure:
     """The course program's ten knee charts in a 5 x 2 grid (panels :data:`KNEE_PANELS`)."""
     t = cols["time_s"]
-    has_muscle = "activation_a" in cols
+    has_muscle = "muscle_work_j" in cols or "activation_a" in cols
+    muscles = muscle_names(cols)
+    if len(muscles) > 1:  # several muscles: the panels of one muscle show the first one's
+        prefix = f"{muscles[0]}_"
+        cols = {**cols, **{name[len(prefix):]: v for name, v in cols.items()
+                           if name.startswith(prefix)}}
     fig = new_figure((12.0, 15.5))
     grid = fig.add_gridspec(5, 2)
     first = fig.add_subplot(grid[0, 0])
@@ -56,7 +68,9 @@ def knee_figure(cols: Mapping[str, np.ndarray], *, muscle: Any = None,
             ax.set_xlabel(TIME_LABEL)
         axes[key] = ax
     # what the run is (extension, closed-loop hold, ...) is the scenario's description, below
-    kind = "stimulated quadriceps (FES)" if has_muscle else "passive test, no muscle"
+    kind = ("stimulated quadriceps (FES)" if len(muscles) <= 1 else
+            f"muscles {', '.join(muscles)} (FES; muscle panels: {muscles[0]})") if has_muscle \
+        else "passive test, no muscle"
     fig.suptitle(heading(f"Seated knee: {kind}", title), fontsize=13)
 
     ax = axes["knee_angle"]

@@ -106,7 +106,7 @@ def _saved_pendulum(summary: Mapping[str, Any], cols: Mapping[str, np.ndarray],
         stored = metrics.get("pendulum")
     if isinstance(stored, Mapping):
         return None if "error" in stored else stored
-    if kind != "knee" or "activation_a" in cols or "knee_active_torque_n_m" in cols:
+    if kind != "knee" or "muscle_work_j" in cols or "knee_active_torque_n_m" in cols:
         return None
     try:
         analysis = importlib.import_module("limbsim.analysis.pendulum")

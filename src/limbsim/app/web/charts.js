@@ -4,16 +4,6 @@
 
 const JOINT_COLOURS = ["#3566b0", "#e07b28", "#3f9a55"];
 
-const ENERGY_TERMS = [
-  ["kinetic_energy_j", "kinetic"],
-  ["potential_energy_j", "potential"],
-  ["elastic_energy_j", "elastic"],
-  ["dissipated_energy_j", "dissipated"],
-  ["active_work_j", "PD work"],
-  ["coupled_work_j", "coupled work"],
-  ["muscle_work_j", "muscle work"],
-  ["total_energy_j", "total (T + V + E + dissipated - work)"],
-];
 
 /** The panels for a run: [{id, title, yTitle, traces: [{column, name, dash, colour}]}]. */
 export function panelsFor(run) {
@@ -38,19 +28,25 @@ export function panelsFor(run) {
     panels.push({ id: `torques-${j}`, title: `Torques at the ${j}`, yTitle: "N m", traces });
   }
   panels.push({ id: "energy", title: "Energy account", yTitle: "J",
-    traces: ENERGY_TERMS.filter(([c]) => has(c)).map(([column, name]) => ({
+    // the energy account's columns come with the run (the server's term registry)
+    traces: run.energy.filter(([c]) => has(c)).map(([column, name]) => ({
       column, name, width: column === "total_energy_j" ? 2.5 : 1.5 })) });
-  if (has("activation_a")) {
-    panels.push({ id: "activation", title: "Stimulation, recruitment and activation",
-      yTitle: "0..1", traces: [
-        { column: "stimulus", name: "stimulus s" },
-        { column: "recruitment_u", name: "recruitment u" },
-        { column: "activation_a", name: "activation a", width: 2.5 },
+  // each muscle's chain: a lone muscle's columns are unprefixed, several muscles' carry the
+  // muscle's name (quadriceps_activation_a, hamstrings_activation_a, ...)
+  const muscles = Object.keys(run.columns).filter((c) => c.endsWith("activation_a"))
+    .map((c) => c.slice(0, c.length - "activation_a".length));
+  for (const m of muscles) {
+    const who = m ? ` (${m.slice(0, -1)})` : "";
+    panels.push({ id: `activation${m ? "-" + m.slice(0, -1) : ""}`,
+      title: `Stimulation, recruitment and activation${who}`, yTitle: "0..1", traces: [
+        { column: `${m}stimulus`, name: "stimulus s" },
+        { column: `${m}recruitment_u`, name: "recruitment u" },
+        { column: `${m}activation_a`, name: "activation a", width: 2.5 },
       ].filter((tr) => has(tr.column)) });
-    panels.push({ id: "muscle-force", title: "Muscle force", yTitle: "N",
-      traces: [{ column: "muscle_force_n", name: "F" }] });
-    panels.push({ id: "fiber-length", title: "Fiber length", yTitle: "m",
-      traces: [{ column: "fiber_length_m", name: "fiber length" }] });
+    panels.push({ id: `muscle-force${m ? "-" + m.slice(0, -1) : ""}`, title: `Muscle force${who}`,
+      yTitle: "N", traces: [{ column: `${m}muscle_force_n`, name: "F" }] });
+    panels.push({ id: `fiber-length${m ? "-" + m.slice(0, -1) : ""}`, title: `Fiber length${who}`,
+      yTitle: "m", traces: [{ column: `${m}fiber_length_m`, name: "fiber length" }] });
   }
   return panels.filter((p) => p.traces.length > 0);
 }

@@ -53,6 +53,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from limbsim.errors import InputError
+from limbsim.physics.terms import JOINT_TERMS
 
 #: Model kinds the first argument may name (the same as :data:`limbsim.model.chain.KINDS`).
 MODEL_KINDS = ("knee", "knee-spherical", "arm", "leg")
@@ -212,16 +213,18 @@ def _from_scenario(target: str, overrides: Sequence[str]
                          _SPHERICAL_HINT)
     chain = build_chain(sc.model, sc.to_subject(), sc.subject.segments,
                         sc.environment.gravity_m_s2)
-    notes = []
+    notes = []  # every term of the scenario the exported model does not carry
     for joint, table in sc.joints.items():
-        if table.active is not None:
-            notes.append(f"PD controller at {joint} ([joints.{joint}.active])")
+        for term in JOINT_TERMS:
+            if term.name != "passive" and getattr(table, term.name, None) is not None:
+                notes.append(f"{term.name} term at {joint} ([joints.{joint}.{term.name}])")
     if sc.coupled_model != "none":
         notes.append(f"coupled passive moments {sc.coupled_model} ([coupled_passive])")
-    if sc.muscle is not None:
-        notes.append(f"stimulated muscle at {sc.muscle.joint} ([muscle])")
-    if sc.stimulation is not None:
-        notes.append(f"stimulation profile {sc.stimulation.profile} ([stimulation])")
+    muscles_table = "[muscle]" if sc.muscle is not None else "[[muscles]]"
+    for muscle, stimulation in sc.muscle_channels():
+        profile = stimulation.profile if stimulation is not None else "none"
+        notes.append(f"stimulated muscle {muscle.name} at {muscle.joint}, stimulation profile "
+                     f"{profile} ({muscles_table})")
     return (chain, resolved_passive(sc), list(sc.initial_angles_rad),
             list(sc.initial_velocities_rad_s), sc.simulation.dt_s, notes)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-from limbsim.physics.terms.base import Term, moment_terms
+from limbsim.physics.terms.base import Term, energy_terms, moment_terms
 
 
 def _discover() -> tuple[Term, ...]:
@@ -35,6 +35,8 @@ MODEL_TERMS = tuple(t for t in TERMS if t.scope == "model")
 
 #: (term, signal, label) of every joint moment column, then gravity and net.
 MOMENTS = moment_terms(TERMS)
+#: (column, label) of the energy account's columns, the total last.
+ENERGY = energy_terms(TERMS)
 
 
 def by_name(name: str) -> Term:
@@ -45,4 +47,4 @@ def by_name(name: str) -> Term:
     raise KeyError(f"no term {name!r}; terms: {', '.join(t.name for t in TERMS)}")
 
 
-__all__ = ["JOINT_TERMS", "MODEL_TERMS", "MOMENTS", "TERMS", "Term", "by_name"]
+__all__ = ["ENERGY", "JOINT_TERMS", "MODEL_TERMS", "MOMENTS", "TERMS", "Term", "by_name"]

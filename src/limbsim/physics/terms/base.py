@@ -71,8 +71,9 @@ class Term:
     params
         The parameter columns of the term's rows (joint and model scopes).
     energy
-        ``(column, sign)``: the energy-account state its power integrates into (``sign``
-        :data:`DISSIPATED` or :data:`WORK`), or None for a conservative term.
+        ``(column, sign, label)``: the energy-account state its power integrates into (``sign``
+        :data:`DISSIPATED` or :data:`WORK`) and its legend label, or None for a conservative
+        term.
     moments
         ``(signal, label)`` of each joint moment it reports (columns ``<joint>_<signal>``), for
         the figures' and the sweep's lists of moment terms.
@@ -85,7 +86,7 @@ class Term:
     order: float = 0.0
     scope: str = "joint"
     params: tuple[Param, ...] = ()
-    energy: tuple[str, float] | None = None
+    energy: tuple[str, float, str] | None = None
     moments: tuple[tuple[str, str], ...] = ()
     example: dict[str, Any] = {}
 
@@ -140,3 +141,12 @@ def moment_terms(terms: tuple[Term, ...]) -> list[tuple[str, str, str]]:
     then the chain's gravity moment and the net moment (the mechanics')."""
     return ([(t.name, s, label) for t in terms for s, label in t.moments]
             + [("gravity", "gravity_torque_n_m", "gravity"), ("net", "net_torque_n_m", "net")])
+
+
+def energy_terms(terms: tuple[Term, ...]) -> list[tuple[str, str]]:
+    """(column, label) of the energy account: the stored energies, every term's energy-account
+    state in the terms' order, and the total (T + V + U + dissipated - work, constant)."""
+    return ([("kinetic_energy_j", "kinetic T"), ("potential_energy_j", "gravitational V"),
+             ("elastic_energy_j", "passive elastic U")]
+            + [(t.energy[0], t.energy[2]) for t in terms if t.energy is not None]
+            + [("total_energy_j", "total T + V + U + dissipated - work")])

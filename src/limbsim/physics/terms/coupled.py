@@ -77,7 +77,7 @@ class Coupled(Term):
     params = (Param("hip_index", "", -1.0), Param("knee_index", "", -1.0),
               Param("ankle_index", "", -1.0), Param("hip_fixed_deg", "deg", 90.0),
               Param("knee_fixed_deg", "deg", 0.0), Param("ankle_fixed_deg", "deg", 0.0))
-    energy = ("coupled_work_j", WORK)
+    energy = ("coupled_work_j", WORK, "work of coupled moments")
     moments = (("coupled_passive_torque_n_m", "coupled passive (Riener-Edrich)"),)
     example = {"coupled_passive": {"model": "riener-edrich-1999"}}
 

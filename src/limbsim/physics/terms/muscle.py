@@ -40,8 +40,9 @@ Moment arm r(q):
 Fatigue (Riener & Veltink 1998 fitness, as implemented in cocofest):
     dmu/dt = (mu_min - mu) a/T_fat + (1 - mu)(1 - a)/T_rec; mu_min 0.2, T_fat 30 s, T_rec 50 s.
 Closed-loop stimulation (PID on the joint angle, the classic FES control task):
-    e = q - q_target (rad), s = kp e + ki int(e) + kd qdot, limited to 0..1; the integral is
-    held while s is saturated (anti-windup) and the saturation is recorded.
+    e = -direction (q - q_target) (rad: the error in the direction the muscle moves the joint,
+    e = q - q_target for an extensor), s = kp e + ki int(e) + kd de/dt, limited to 0..1; the
+    integral is held while s is saturated (anti-windup) and the saturation is recorded.
 """
 
 from __future__ import annotations
@@ -55,10 +56,10 @@ from limbsim.physics import elementary
 from limbsim.physics.terms.base import WORK, State, Term
 
 #: Columns of a muscle's row (``KernelModel.muscles``, one row per muscle).
-(M_ON, M_JOINT, M_DIR, M_FMAX, M_LOPT, M_VMAX, M_QOPT, M_FL_KIND, M_FL_WIDTH, M_FV_K, M_FV_N,
+(M_JOINT, M_DIR, M_FMAX, M_LOPT, M_VMAX, M_QOPT, M_FL_KIND, M_FL_WIDTH, M_FV_K, M_FV_N,
  M_ARM_KIND, M_R0, M_PHIMAX, M_RHO, M_REC_KIND, M_STHR, M_SSAT, M_TR, M_TF, M_PE_ON, M_KPE,
- M_E0, M_FAT_ON, M_MUMIN, M_TFAT, M_TREC) = range(27)
-MUSCLE_ROW = 27
+ M_E0, M_FAT_ON, M_MUMIN, M_TFAT, M_TREC) = range(26)
+MUSCLE_ROW = 26
 
 #: Columns of a muscle's stimulation row (``KernelModel.stimulation``).
 (S_KIND, S_AMP, S_ONSET, S_RISE, S_PLATEAU, S_FALL, S_TARGET, S_KP, S_KI, S_KD) = range(10)
@@ -191,8 +192,10 @@ def stimulated_muscle(t, a, fitness, e_int, q, qd, mp, st, series_t, series_s): 
     right-hand side integrates, then the signals of :data:`SIGNALS`."""
     err = 0.0
     if st[S_KIND] == STIM_PID:
-        err = q - st[S_TARGET]
-        s_raw = st[S_KP] * err + st[S_KI] * e_int + st[S_KD] * qd
+        # the error in the direction the muscle moves the joint: an extensor (direction -1) is
+        # stimulated when the joint is flexed past the target, a flexor when it is short of it
+        err = -mp[M_DIR] * (q - st[S_TARGET])
+        s_raw = st[S_KP] * err + st[S_KI] * e_int + st[S_KD] * (-mp[M_DIR] * qd)
         s = min(max(s_raw, 0.0), 1.0)
         winding = (s_raw > 1.0 and err > 0.0) or (s_raw < 0.0 and err < 0.0)
         de = 0.0 if winding else err
@@ -257,7 +260,7 @@ class Muscles(Term):
     name = "muscle"
     order = 40
     scope = "muscle"
-    energy = ("muscle_work_j", WORK)
+    energy = ("muscle_work_j", WORK, "work of the muscles")
     moments = (("muscle_torque_n_m", "muscle"),)
     example = {"muscles": [{"name": "quadriceps", "joint": "knee", "fatigue": True,
                             "stimulation": {"profile": "step", "amplitude": 0.6, "onset_s": 0.1}},
@@ -266,14 +269,13 @@ class Muscles(Term):
                             "stimulation": {"profile": "ramp", "amplitude": 0.5, "rise_s": 0.5}}]}
 
     def present(self, rows: np.ndarray) -> Any:
-        on = rows[:, :, M_ON] != 0.0
+        """Every muscle row is a muscle (its index is its place in the compiled tables)."""
         joints = []
         for k in range(rows.shape[1]):
-            where = set(rows[on[:, k], k, M_JOINT].astype(int).tolist())
+            where = set(rows[:, k, M_JOINT].astype(int).tolist())
             if len(where) > 1:
                 raise ValueError(f"a batch's muscle {k} spans one joint; got joints {sorted(where)}")
-            if where:
-                joints.append(where.pop())
+            joints.append(where.pop())
         return tuple(joints) or None
 
     def tag(self, key: Any) -> str:
@@ -282,7 +284,7 @@ class Muscles(Term):
     def states(self, key: Any) -> tuple[State, ...]:
         return tuple(s for k in range(len(key)) for s in (
             State(f"muscle{k}_activation", "", 0.0), State(f"muscle{k}_fitness", "", 1.0),
-            State(f"muscle{k}_pid_integral_rad_s", "rad s", 0.0)))
+            State(f"muscle{k}_pid_integral_rad_times_s", "rad s", 0.0)))
 
     def emit(self, g: Any, key: Any) -> None:
         for k, j in enumerate(key):

@@ -92,7 +92,7 @@ class Passive(Term):
               Param("k4", "1/rad", 0.0, 0.0, 1e3, "upper-limit exponential rate"),
               Param("phi1", "rad", -1.0, doc="lower limit"),
               Param("phi2", "rad", 1.0, doc="upper limit"))
-    energy = ("dissipated_energy_j", DISSIPATED)
+    energy = ("dissipated_energy_j", DISSIPATED, "dissipated (damping)")
     moments = (("passive_elastic_torque_n_m", "passive elastic"),
                ("passive_damping_torque_n_m", "passive damping"))
     example = {"joints": {"knee": {"passive": {"c": 0.5, "k1": 2.0, "k2": 3.0, "k3": 2.0, "k4": 3.0,

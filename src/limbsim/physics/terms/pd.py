@@ -76,7 +76,7 @@ class PD(Term):
               Param("omega", "rad/s", 0.0, doc="target angular frequency"),
               Param("phase", "rad", 0.0, doc="target phase at t = 0"),
               Param("limit", "N m", math.inf, 0.0, math.inf, "torque limit"))
-    energy = ("active_work_j", WORK)
+    energy = ("active_work_j", WORK, "work of PD torques")
     moments = (("active_torque_n_m", "active (PD)"),)
     example = {"joints": {"knee": {"active": {"kp": 20.0, "kd": 1.0, "offset_deg": 45.0,
                                               "amplitude_deg": 20.0, "frequency_hz": 0.5,

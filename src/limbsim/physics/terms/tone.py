@@ -25,11 +25,9 @@ class Tone(Term):
     order = 50
     params = (Param("torque_n_m", "N m", 0.0, -200.0, 200.0,
                     "baseline joint torque, positive towards flexion"),)
-    energy = ("tone_work_j", WORK)
+    energy = ("tone_work_j", WORK, "work of the tone")
     moments = (("tone_torque_n_m", "tone"),)
     example = {"joints": {"knee": {"tone": {"torque_n_m": -3.0}}}}
-    #: The scenario table ``[joints.<joint>.tone]`` is generated from ``params``.
-    table = True
 
     def present(self, rows: np.ndarray) -> Any:
         on = np.any(self.column(rows, "torque_n_m") != 0.0, axis=0)
