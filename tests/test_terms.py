@@ -133,3 +133,17 @@ def test_every_lane_term_runs_in_the_vectorized_batch_as_in_single_runs(term) ->
     q = res.joint_angles_deg()[:, :, 0]
     np.testing.assert_allclose(q, np.broadcast_to(single["knee_deg"], q.shape), rtol=0,
                                atol=np.degrees(1e-13))
+
+
+def test_the_declarations_do_not_collide() -> None:
+    """Two terms may not write the same energy-account column, moment column or parameter
+    name (the layout, the columns and the batch fields are keyed by them)."""
+    from limbsim.physics.model import JOINT_WIDTH, joint_column
+    from limbsim.physics.terms import ENERGY, JOINT_TERMS, MOMENTS
+
+    energy = [t.energy[0] for t in TERMS if t.energy is not None]
+    assert len(set(energy)) == len(energy) and energy == [c for c, _ in ENERGY][3:-1]
+    moments = [signal for _, signal, _ in MOMENTS]
+    assert len(set(moments)) == len(moments)
+    columns = [joint_column(t.name, p.name) for t in JOINT_TERMS for p in t.params]
+    assert sorted(columns) == list(range(JOINT_WIDTH))

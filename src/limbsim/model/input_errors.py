@@ -69,6 +69,10 @@ def _walk(root: type[BaseModel], loc: tuple[Any, ...]) -> tuple[type[BaseModel] 
             ann = get_args(ann)[1]
             if i + 1 < len(loc):
                 i += 1  # the dict key (a joint name)
+        elif get_origin(ann) is list:  # [[muscles]]: the item's table
+            ann = get_args(ann)[0]
+            if i + 1 < len(loc):
+                i += 1  # the item's index
         cls = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
         i += 1
     return cls, info

@@ -281,10 +281,10 @@ class Scenario(_Table):
             seen: set[str] = set()
             for k, m in enumerate(self.muscles):
                 if m.joint not in self.joint_names:
-                    raise _Invalid(f"muscles[{k}].joint", m.joint,
+                    raise _Invalid(f"muscles.{k}.joint", m.joint,
                                    f"a joint of the {self.model} model: {', '.join(self.joint_names)}")
                 if m.name in seen:
-                    raise _Invalid(f"muscles[{k}].name", m.name, "a name not used by another muscle")
+                    raise _Invalid(f"muscles.{k}.name", m.name, "a name not used by another muscle")
                 seen.add(m.name)
         coupled = self.coupled_model
         if coupled != "none" and self.model not in ("leg", "knee"):
@@ -333,8 +333,8 @@ class Scenario(_Table):
         if self.muscle is not None:
             stim = self.stimulation.build() if self.stimulation is not None else None
             return [(self.muscle.build(), stim)]
-        return [(m.build(), m.stimulation.build() if m.stimulation is not None else None)
-                for m in self.muscles or ()]
+        return [(m.build(), m.stimulation.build(f"muscles.{k}.stimulation")
+                 if m.stimulation is not None else None) for k, m in enumerate(self.muscles or ())]
 
     def resolved_passive(self) -> dict[str, PassiveParams | None]:
         """See :func:`resolved_passive`."""

@@ -331,13 +331,13 @@ class StimulationConfig(_Table):
             raise _Invalid("kp", self.kp, "> 0 (or ki > 0) for the pid profile")
         return self
 
-    def build(self) -> Any:
+    def build(self, table: str = "stimulation") -> Any:
         """The :class:`limbsim.model.muscles.Stimulation` of this table (reads the CSV series)."""
         from limbsim.model.muscles import Stimulation
 
         times = values = None
         if self.profile == "csv":
-            times, values = read_stimulus_csv(self.csv_path or "")
+            times, values = read_stimulus_csv(self.csv_path or "", f"{table}.csv_path")
         kw = self.model_dump(exclude={"profile", "csv_path"})
         return Stimulation(self.profile, times_s=times, values=values, **kw)
 
@@ -353,11 +353,10 @@ class MuscleChannelConfig(MuscleConfig):  # type: ignore[valid-type, misc]
                                                    description="The muscle's stimulus profile.")
 
 
-def read_stimulus_csv(path: str) -> tuple[Any, Any]:
+def read_stimulus_csv(path: str, field: str = "stimulation.csv_path") -> tuple[Any, Any]:
     """``time_s`` and ``stimulus`` columns of a CSV file, checked (increasing time, 0..1)."""
     import numpy as np
 
-    field = "stimulation.csv_path"
     try:
         data = np.genfromtxt(path, delimiter=",", names=True)
     except OSError as exc:
