@@ -53,7 +53,6 @@ from pathlib import Path
 from typing import Any, Literal
 
 from limbsim.errors import InputError
-from limbsim.physics.terms import JOINT_TERMS
 
 #: Model kinds the first argument may name (the same as :data:`limbsim.model.chain.KINDS`).
 MODEL_KINDS = ("knee", "knee-spherical", "arm", "leg")
@@ -213,6 +212,8 @@ def _from_scenario(target: str, overrides: Sequence[str]
                          _SPHERICAL_HINT)
     chain = build_chain(sc.model, sc.to_subject(), sc.subject.segments,
                         sc.environment.gravity_m_s2)
+    from limbsim.physics.terms import JOINT_TERMS
+
     notes = []  # every term of the scenario the exported model does not carry
     for joint, table in sc.joints.items():
         for term in JOINT_TERMS:
