@@ -568,3 +568,30 @@ def test_fifty_concurrent_simulations(server: tuple[str, Path]) -> None:
     assert httpx.get(f"{url}/api/health").json()["status"] == "ok"  # still up
     print(json.dumps({"load_s": round(elapsed, 2), "health_max_s": round(max(health, default=0), 3),
                       "health_polls": len(health)}))
+
+
+# --------------------------------------------------------------------------------------------
+# budgets (issue 15: an adaptive run held a core for 25 minutes; bodies had no size limit)
+def test_an_adaptive_run_past_its_time_budget_is_stopped_and_named(client: TestClient,
+                                                                  monkeypatch) -> None:
+    """Radau over 19,999 s of an undamped knee passes the step and sample budgets; its wall
+    time is bounded instead: the answer comes within the budget (plus compile and margin),
+    names the integrator, and the server answers health at once after."""
+    from limbsim.app import budget
+
+    monkeypatch.setattr(budget, "TIME_BUDGET_S", 1.0)
+    data = scenario("knee-pendulum", integrator="Radau", duration_s=19_999.0, dt_s=0.1)
+    data["joints"]["knee"]["passive"]["c"] = 0.0
+    start = time.perf_counter()
+    detail = error(client.post("/api/simulate", json=data))
+    assert time.perf_counter() - start < 1.0 + 5.0
+    assert detail["field"] == "simulation.integrator" and "time budget of 1 s" in detail["hint"]
+    assert client.get("/api/health").status_code == 200
+
+
+def test_a_body_over_the_size_limit_is_refused_before_it_is_read(client: TestClient) -> None:
+    from limbsim.app.budget import MAX_BODY_BYTES
+
+    detail = error(client.post("/api/simulate", content=b" " * (MAX_BODY_BYTES + 1),
+                               headers={"Content-Type": "application/json"}), status=413)
+    assert detail["field"] == "body" and "at most" in detail["allowed"]

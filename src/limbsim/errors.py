@@ -47,3 +47,12 @@ class SimulationError(LimbsimError, RuntimeError):
     def __init__(self, message: str, result: Any = None) -> None:
         self.result = result
         super().__init__(message)
+
+
+class OverBudget(LimbsimError, RuntimeError):
+    """A run stopped because it went past its wall-time budget (``time_budget_s``)."""
+
+    def __init__(self, budget_s: float, t_reached: float) -> None:
+        self.budget_s, self.t_reached = budget_s, t_reached
+        super().__init__(f"stopped after its time budget of {budget_s:g} s, at simulated "
+                         f"t = {t_reached:.6g} s")

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from limbsim.app.budget import scenario_of, validate
+from limbsim.app.budget import run_within_budget, scenario_of, validate
 from limbsim.app.payloads import DEFAULT_MAX_SAMPLES, Encoding, downsample_indices, encode_series
 
 if TYPE_CHECKING:
@@ -101,12 +101,11 @@ def simulate_payload(data: Any, max_samples: int = DEFAULT_MAX_SAMPLES,
     """
     from limbsim.io.outputs import analyse
     from limbsim.physics.terms import ENERGY, MOMENTS
-    from limbsim.sim.simulation import run
 
     t0 = time.perf_counter()
     sc = validate(data)
     t1 = time.perf_counter()
-    result = run(sc, raise_on_divergence=False)
+    result = run_within_budget(sc)
     t2 = time.perf_counter()
     analyse(result)
     t3 = time.perf_counter()
@@ -153,9 +152,8 @@ def model_payload(data: Any) -> dict[str, Any]:
 
 def csv_text(data: Any) -> str:
     """The full-resolution trajectory CSV of the scenario ``data`` (as ``limbsim run`` writes it)."""
-    from limbsim.sim.simulation import run
 
-    result = run(validate(data), raise_on_divergence=False)
+    result = run_within_budget(validate(data))
     with tempfile.TemporaryDirectory(prefix="limbsim-csv-") as folder:
         path = result.write_csv(Path(folder) / "trajectory.csv")
         return path.read_text(encoding="utf-8")

@@ -206,6 +206,18 @@ def create_app() -> FastAPI:
     app.add_exception_handler(RequestValidationError, _request_error)
     app.add_exception_handler(LimbsimError, _input_error)
 
+    @app.middleware("http")
+    async def limit_body(request: Request, call_next: Any) -> Any:
+        """Refuse a body over MAX_BODY_BYTES (413) before it is read."""
+        from limbsim.app.budget import MAX_BODY_BYTES
+
+        length = request.headers.get("content-length")
+        if length is not None and length.isdigit() and int(length) > MAX_BODY_BYTES:
+            return _error_response(InputError(
+                "body", f"{int(length):,} bytes", f"a body of at most {MAX_BODY_BYTES:,} bytes",
+                "a scenario is a few kB"), status=413)
+        return await call_next(request)
+
     @app.get("/api/health", response_model=Health, tags=["api"])
     def health() -> Health:
         """The server is up."""

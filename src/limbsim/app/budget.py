@@ -19,6 +19,28 @@ if TYPE_CHECKING:
 MAX_STEPS = 2_000_000
 #: Largest number of saved samples (steps / save_every) one request may keep in memory.
 MAX_SAVED_SAMPLES = 200_000
+#: Wall time one request's adaptive integration may take, s (the fixed-step kernels are bounded
+#: by MAX_STEPS: 2 million steps take well under a second).
+TIME_BUDGET_S = 30.0
+#: Largest request body, bytes (a scenario is a few kB; a csv stimulus is read from a file).
+MAX_BODY_BYTES = 1_000_000
+
+
+def run_within_budget(sc: Scenario) -> Any:
+    """:func:`limbsim.sim.simulation.run` of ``sc`` for the browser app: a diverged run is a
+    result (raise_on_divergence False), and an adaptive integration past
+    :data:`TIME_BUDGET_S` is an :class:`InputError` on ``simulation.integrator``."""
+    from limbsim.errors import OverBudget
+    from limbsim.sim.simulation import run
+
+    try:
+        return run(sc, raise_on_divergence=False, time_budget_s=TIME_BUDGET_S)
+    except OverBudget as exc:
+        raise InputError(
+            "simulation.integrator", sc.simulation.integrator,
+            f"a run the browser app computes within {TIME_BUDGET_S:g} s",
+            f"{exc}; use a fixed-step integrator (rk4), a shorter duration_s, or 'limbsim run', "
+            "which has no budget") from None
 
 
 def check_budget(sc: Scenario) -> None:

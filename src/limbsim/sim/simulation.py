@@ -112,7 +112,7 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
              energy_check: bool = True, rtol: float = 1e-9, atol: float = 1e-11,
              muscle: Muscle | None = None, stimulation: Stimulation | None = None,
              muscles: Sequence[tuple[Muscle, Stimulation | None]] | None = None,
-             initial_activation: float = 0.0,
+             initial_activation: float = 0.0, time_budget_s: float | None = None,
              scenario: Any = None, raise_on_divergence: bool = True) -> Result:
     """Simulate ``chain`` and return a :class:`Result` with every signal.
 
@@ -143,7 +143,7 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
         out = solvers.integrate(km, x0, solver=solver, dt=dt, duration=duration,
                                 save_every=save_every, settle_velocity=settle,
                                 settle_time=settle_time_s, energy_check=energy_check, rtol=rtol,
-                                atol=atol)
+                                atol=atol, time_budget_s=time_budget_s)
     columns = columns_of(out.t, out.x)
     status = _STATUS[out.status]
     message = out.message
@@ -179,11 +179,12 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
     return result
 
 
-def run(scenario: Any, overrides: Sequence[str] = (), *, raise_on_divergence: bool = True
-        ) -> Result:
+def run(scenario: Any, overrides: Sequence[str] = (), *, raise_on_divergence: bool = True,
+        time_budget_s: float | None = None) -> Result:
     """Run a scenario: a built-in name (``"knee-pendulum"``), a TOML path or a Scenario.
 
-    ``overrides`` are ``key=value`` strings as for ``limbsim run --set``."""
+    ``overrides`` are ``key=value`` strings as for ``limbsim run --set``; ``time_budget_s``
+    bounds an adaptive integrator's wall time (see :func:`limbsim.sim.solvers.integrate`)."""
     from limbsim.model.scenario import Scenario, load_scenario
 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(
@@ -198,7 +199,7 @@ def run(scenario: Any, overrides: Sequence[str] = (), *, raise_on_divergence: bo
                     save_every=sim.save_every,
                     settle_velocity_deg_s=sim.settle_velocity_deg_s if sim.settle else None,
                     settle_time_s=sim.settle_time_s, energy_check=sim.energy_check,
-                    rtol=sim.rtol, atol=sim.atol, scenario=sc,
+                    rtol=sim.rtol, atol=sim.atol, scenario=sc, time_budget_s=time_budget_s,
                     raise_on_divergence=raise_on_divergence)
 
 

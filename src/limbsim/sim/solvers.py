@@ -17,6 +17,7 @@ of the model's energy scale without a source. The states up to that point are ke
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from limbsim._jit import njit
+from limbsim.errors import OverBudget
 from limbsim.physics import codegen, dynamics
 from limbsim.physics.methods import (  # noqa: F401 (re-exported: the solvers' names)
     ADAPTIVE,
@@ -67,7 +69,7 @@ _MESSAGES = {
 def integrate(km: KernelModel, x0: np.ndarray, *, solver: str = "rk4", dt: float, duration: float,
               save_every: int = 1, t0: float = 0.0, settle_velocity: float | None = None,
               settle_time: float = 0.5, energy_check: bool = True, rtol: float = 1e-9,
-              atol: float = 1e-11) -> Integration:
+              atol: float = 1e-11, time_budget_s: float | None = None) -> Integration:
     """Integrate the chain ``km`` from state ``x0`` (see :mod:`limbsim.physics.model`).
 
     Parameters
@@ -86,6 +88,10 @@ def integrate(km: KernelModel, x0: np.ndarray, *, solver: str = "rk4", dt: float
         Stop when the energy account grows by more than :data:`ENERGY_GROWTH_TOL` of the scale.
     rtol, atol
         Tolerances of the adaptive methods.
+    time_budget_s
+        Wall time an adaptive method may take, s: past it the run raises
+        :class:`~limbsim.errors.OverBudget` (its right-hand side checks the clock on every
+        evaluation). The fixed-step kernels are bounded by their step count instead.
     """
     nsteps = int(round(duration / dt))
     tol = codegen.kernels_for(km).energy_tolerance(km, np.ascontiguousarray(x0, float),
@@ -109,23 +115,27 @@ def integrate(km: KernelModel, x0: np.ndarray, *, solver: str = "rk4", dt: float
         return Integration(t, out[:nsaved], int(status), _MESSAGES[int(status)], int(k),
                            int(nfev), settle, time.perf_counter() - start)
     if solver in ADAPTIVE:
-        return _integrate_adaptive(km, codegen.kernels_for(km), x0, solver, dt * save_every, duration, t0,
-                                   settle_velocity, settle_time, tol, rtol, atol,
-                                   time.perf_counter())
+        return _integrate_adaptive(km, codegen.kernels_for(km), x0, solver, dt * save_every,
+                                   duration, t0, settle_velocity, settle_time, tol, rtol, atol,
+                                   time.perf_counter(), time_budget_s)
     raise ValueError(f"unknown solver {solver!r}; choose one of {', '.join(INTEGRATORS)}")
 
 
 def _integrate_adaptive(km: KernelModel, kernels: Any, x0: np.ndarray, solver: str, dt_out: float,
                         duration: float, t0: float, settle_velocity: float | None,
                         settle_time: float, tol: float, rtol: float, atol: float,
-                        start: float) -> Integration:
+                        start: float, time_budget_s: float | None = None) -> Integration:
     """solve_ivp with the compiled right-hand side ``rhs``; divergence and settling found on
-    the output grid, the result truncated there."""
+    the output grid, the result truncated there. Past ``time_budget_s`` of wall time the
+    right-hand side raises :class:`~limbsim.errors.OverBudget`, which ends solve_ivp."""
     from scipy.integrate import solve_ivp
 
     singular = []
+    deadline = start + time_budget_s if time_budget_s is not None else math.inf
 
     def f(t: float, x: np.ndarray) -> np.ndarray:
+        if time.perf_counter() > deadline:
+            raise OverBudget(float(time_budget_s or 0.0), t)
         dx = np.empty_like(x)
         if not kernels.rhs(t, np.ascontiguousarray(x), km, dx):
             singular.append(t)
