@@ -233,3 +233,43 @@ def test_radians_in_a_degree_column_get_one_warning(tmp_path, capsys) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a radian column in radians: no warning
         read_trace(rad)
+
+
+# -- lax or confusing answers (items 7 and 8) ------------------------------------------------
+def test_a_bom_is_no_statement_and_a_folder_is_no_scenario(tmp_path, capsys) -> None:
+    import numpy as np
+
+    from limbsim.analysis.pendulum import read_trace
+    from limbsim.model.scenario import builtin_toml, load_scenario
+
+    toml = tmp_path / "bom.toml"
+    toml.write_bytes(b"\xef\xbb\xbf" + builtin_toml("knee-pendulum").encode())
+    assert load_scenario(str(toml)).model == "knee"
+    t = np.arange(800) * 0.01
+    csv = tmp_path / "bom.csv"
+    csv.write_bytes(b"\xef\xbb\xbf" + ("time_s,knee_deg\n" + "".join(
+        f"{a},{60 * np.cos(a)}\n" for a in t)).encode())
+    assert read_trace(csv)[0].shape == (800,)
+    assert main(["run", str(tmp_path), "--no-figures", "--out", str(tmp_path / "o")]) == 2
+    assert "this is a folder" in capsys.readouterr().err
+
+
+def test_a_row_with_an_extra_field_is_an_error_naming_its_line(tmp_path) -> None:
+    from limbsim.analysis.pendulum import read_trace
+
+    rows = "".join(f"{k * 0.01},{k}\n" for k in range(100))
+    (tmp_path / "x.csv").write_text("time_s,knee_deg\n" + rows + "1.0,2.0,3.0\n")
+    with pytest.raises(InputError, match="line 102"):
+        read_trace(tmp_path / "x.csv")
+
+
+def test_silent_choices_are_said(tmp_path) -> None:
+    """A save_every that leaves too few samples for the pendulum metrics, and a dt that does
+    not divide the duration, are said in the summary."""
+    import limbsim
+
+    res = limbsim.run("knee-pendulum", ["simulation.save_every=100000000"])
+    res.write(tmp_path / "a")
+    assert "save_every" in _summary(tmp_path / "a")["pendulum"]["error"]
+    odd = limbsim.run("knee-pendulum", ["simulation.duration_s=1", "simulation.dt_s=0.003"])
+    assert "ends at t = 0.999 s" in odd.stats["note"]

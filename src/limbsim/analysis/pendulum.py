@@ -493,7 +493,7 @@ def read_trace(path: str | os.PathLike[str], angle_column: str | None = None
     """
     p = Path(path)
     try:
-        with p.open(newline="", encoding="utf-8") as fh:
+        with p.open(newline="", encoding="utf-8-sig") as fh:  # a BOM is not part of time_s
             lines = [(k, line) for k, line in enumerate(fh, start=1)
                      if line.strip() and not line.lstrip().startswith("#")]
     except (OSError, UnicodeDecodeError) as exc:
@@ -531,6 +531,9 @@ def read_trace(path: str | os.PathLike[str], angle_column: str | None = None
     t = np.empty(len(rows) - 1)
     a = np.empty(len(rows) - 1)
     for r, (row, (line_no, _)) in enumerate(zip(rows[1:], lines[1:], strict=True)):
+        if len(row) != len(header):  # a shifted row would put another column's number here
+            raise InputError(f"{p}: line {line_no}", f"{len(row)} fields",
+                             f"{len(header)} fields, as the header has")
         for out, idx, name in ((t, it, "time_s"), (a, ia, column)):
             cell = row[idx].strip() if idx < len(row) else ""
             try:

@@ -42,7 +42,12 @@ def is_pendulum_run(result: Result) -> bool:
 def analyse(result: Result) -> Any:
     """Add the pendulum metrics of a passive knee run to ``result.extra['pendulum']`` (a dict)
     and return them (a :class:`limbsim.analysis.pendulum.PendulumMetrics`), or None for other runs."""
-    if not is_pendulum_run(result) or result.t.shape[0] < 10:
+    if not is_pendulum_run(result):
+        return None
+    if result.t.shape[0] < 10:  # say why there are no metrics (a huge save_every)
+        result.extra["pendulum"] = {"error": f"only {result.t.shape[0]} saved samples: too few "
+                                             "for the pendulum metrics (lower "
+                                             "simulation.save_every)"}
         return None
     from limbsim.analysis.pendulum import pendulum_metrics
     from limbsim.errors import InputError

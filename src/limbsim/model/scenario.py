@@ -486,6 +486,9 @@ def load_scenario(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Sc
         data = _parse_toml(builtin_toml(name_or_path), name_or_path)
     else:
         path = Path(name_or_path)
+        if path.is_dir():
+            raise InputError("scenario", str(name_or_path), "a .toml file or a built-in name",
+                             "this is a folder")
         if not path.is_file():
             looks_like_path = (isinstance(name_or_path, Path) or path.suffix == ".toml"
                                or len(path.parts) > 1)
@@ -497,7 +500,7 @@ def load_scenario(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Sc
                              + ") or the path of a .toml file",
                              _did_you_mean(str(name_or_path), builtins))
         try:
-            text = path.read_text(encoding="utf-8")
+            text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is no statement
         except (OSError, UnicodeDecodeError) as exc:
             raise InputError("scenario", str(path), "a readable UTF-8 TOML file", str(exc)) from None
         data = _parse_toml(text, str(path))

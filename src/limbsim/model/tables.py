@@ -358,7 +358,7 @@ def read_stimulus_csv(path: str, field: str = "stimulation.csv_path") -> tuple[A
     import numpy as np
 
     try:
-        data = np.genfromtxt(path, delimiter=",", names=True)
+        data = np.genfromtxt(path, delimiter=",", names=True, encoding="utf-8-sig")
     except OSError as exc:
         raise InputError(field, path, "a readable CSV file", str(exc)) from None
     names = data.dtype.names or ()

@@ -160,6 +160,10 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
                              "wall_time_s": out.wall_time_s, "saved_samples": int(out.t.shape[0])}
     if solver in solvers.FIXED_STEP:
         stats.update(dt_s=dt, steps=out.nsteps)
+        end = round(duration / dt) * dt
+        if abs(end - duration) > 1e-9 * duration:  # the steps cannot land on duration_s
+            stats["note"] = (f"duration_s = {duration:g} s is not a multiple of dt_s = {dt:g} s: "
+                             f"the run ends at t = {end:.6g} s")
     else:  # solve_ivp chooses its own steps; dt only spaces the output
         stats.update(output_interval_s=dt * save_every, rtol=rtol, atol=atol)
     result = Result(columns=columns, status=status, message=message, stats=stats,

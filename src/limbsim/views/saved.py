@@ -76,7 +76,7 @@ def plot_saved_run(path: str | Path, out_dir: str | Path | None = None, *,
 def read_trajectory(path: str | Path) -> dict[str, np.ndarray]:
     """Columns of a ``trajectory.csv`` (header = column names), as float arrays."""
     path = Path(path)
-    with path.open(encoding="utf-8") as fh:
+    with path.open(encoding="utf-8-sig") as fh:
         header = fh.readline().strip()
     names = [n.strip() for n in header.split(",")]
     if not names or names[0] != "time_s":
