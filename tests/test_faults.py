@@ -273,3 +273,15 @@ def test_silent_choices_are_said(tmp_path) -> None:
     assert "save_every" in _summary(tmp_path / "a")["pendulum"]["error"]
     odd = limbsim.run("knee-pendulum", ["simulation.duration_s=1", "simulation.dt_s=0.003"])
     assert "ends at t = 0.999 s" in odd.stats["note"]
+
+
+@pytest.mark.parametrize("value, hint", [("NaN", "NaN and Infinity are text in TOML"),
+                                         ("abc", "valid number")])
+def test_a_bad_initial_value_names_what_the_key_takes(value, hint) -> None:
+    """It used to answer 'allowed: <joint>_deg and <joint>_vel_deg_s keys'."""
+    from limbsim.model.scenario import load_scenario
+
+    with pytest.raises(InputError) as err:
+        load_scenario("knee-pendulum", [f"initial.knee_deg={value}"])
+    assert err.value.field == "initial.knee_deg" and err.value.allowed == "a finite number, deg"
+    assert hint in (err.value.hint or "")

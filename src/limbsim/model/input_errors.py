@@ -106,7 +106,14 @@ def _error_from(err: Mapping[str, Any], root: type[BaseModel]) -> InputError:
     if kind == "finite_number":
         return InputError(key, value, (allowed or "a number") + " (a finite number)")
     if kind.endswith("_type") or kind.endswith("_parsing"):
-        return InputError(key, value, allowed or str(err.get("msg")), str(err.get("msg")))
+        if loc[:1] == ("initial",) and len(loc) == 2:  # the key's own value, not the table's keys
+            allowed = ("a finite number, deg" if str(loc[1]).endswith("_deg")
+                       else "a finite number, deg/s")
+        hint = str(err.get("msg"))
+        if isinstance(value, str) and value.lower() in ("nan", "infinity", "+infinity",
+                                                        "-infinity"):
+            hint += " (NaN and Infinity are text in TOML; nan and inf are numbers, not finite)"
+        return InputError(key, value, allowed or str(err.get("msg")), hint)
     return InputError(key, value, allowed or str(err.get("msg")))
 
 
