@@ -16,6 +16,7 @@ import pytest
 from limbsim.cli import main
 from limbsim.errors import InputError
 from limbsim.io.outputs import check_run_folder
+from tests.tables import same_rows
 
 RUN = [sys.executable, "-m", "limbsim", "run", "knee-pendulum", "--no-figures"]
 
@@ -113,22 +114,6 @@ SWEEP = {"base": "knee-pendulum", "set": ["simulation.duration_s=1"], "seed": 3,
          "grid": {"joints.knee.passive.c": [0.2, 0.4, 0.8]}, "output": {"chunk_size": 2}}
 
 
-def _same_rows(a, b) -> bool:
-    """Two sweep tables hold the same rows and columns (NaN equal to NaN)."""
-    import numpy as np
-
-    if a.column_names != b.column_names or a.num_rows != b.num_rows:
-        return False
-    for name in a.column_names:
-        x = a.column(name).to_numpy(zero_copy_only=False)
-        y = b.column(name).to_numpy(zero_copy_only=False)
-        same = (np.array_equal(x, y, equal_nan=True) if x.dtype.kind == "f"
-                else np.array_equal(x, y))
-        if not same:
-            return False
-    return True
-
-
 def test_a_truncated_part_is_computed_again_and_the_rows_are_whole(tmp_path: Path) -> None:
     from limbsim.sweep import part_path, read_sweep, run_sweep
 
@@ -139,7 +124,7 @@ def test_a_truncated_part_is_computed_again_and_the_rows_are_whole(tmp_path: Pat
     part.write_bytes(part.read_bytes()[: part.stat().st_size // 2])
     again = run_sweep(SWEEP, out)
     assert again.computed == [1] and 1 not in again.skipped
-    assert _same_rows(read_sweep(out), reference)
+    assert same_rows(read_sweep(out), reference)
 
 
 def test_parts_of_another_spec_are_refused_even_without_the_manifest(tmp_path: Path) -> None:
@@ -161,7 +146,7 @@ def test_a_garbage_manifest_is_rebuilt_from_the_parts_of_this_sweep(tmp_path: Pa
     reference = read_sweep(out)
     (out / "sweep.json").write_text("{not json")
     again = run_sweep(SWEEP, out)
-    assert again.computed == [] and _same_rows(read_sweep(out), reference)
+    assert again.computed == [] and same_rows(read_sweep(out), reference)
     assert json.loads((out / "sweep.json").read_text())["n_runs"] == 6
 
 

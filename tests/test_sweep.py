@@ -18,6 +18,7 @@ from limbsim.analysis.pendulum_batch import PENDULUM_COLUMNS, pendulum_metrics_b
 from limbsim.errors import InputError
 from limbsim.sim.batch import Batch, batch_torques
 from limbsim.sweep import Progress, compute_chunk, load_spec, part_path, read_sweep, run_sweep
+from tests.tables import same_rows
 
 POPULATION = {
     "base": "knee-pendulum", "set": ["simulation.duration_s=2"], "seed": 7, "samples": 12,
@@ -33,21 +34,6 @@ POPULATION = {
 def warm_kernel():
     """Compile (or load from the disk cache) the batch kernel once for the module."""
     Batch.from_scenario("knee-pendulum").run(2, duration=0.05, keep="every")
-
-
-def same_rows(a, b):
-    """Two sweep tables hold the same rows (NaN equal to NaN, bit for bit otherwise)."""
-    if a.schema != b.schema or a.num_rows != b.num_rows:
-        return False
-    for name in a.column_names:
-        x, y = a.column(name).to_numpy(zero_copy_only=False), b.column(name).to_numpy(
-            zero_copy_only=False)
-        if x.dtype.kind == "f":
-            if not np.array_equal(x, y, equal_nan=True):
-                return False
-        elif not np.array_equal(x, y):
-            return False
-    return True
 
 
 def spec_with(**changes):

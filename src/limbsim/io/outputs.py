@@ -103,12 +103,8 @@ def check_run_folder(out_dir: str | Path) -> None:
     the ones its ``summary.json`` lists (a run killed while its files were being moved in, or a
     file changed since). A folder without checksums (written before they existed) passes."""
     out_dir = Path(out_dir)
-    listed = _summary_of(out_dir).get("checksums")
-    if not isinstance(listed, dict):
-        return
-    for name, digest in listed.items():
-        path = out_dir / str(name)
-        if not path.is_file() or _sha256(path) != digest:
+    for name, same in _checked_files(out_dir).items():
+        if not same:
             raise InputError("run folder", str(out_dir), "a folder whose files are one run's",
                              f"{name} is not the file summary.json lists (a run stopped while "
                              "writing, or the file was changed): run it again")
@@ -154,21 +150,26 @@ def _summary_of(out_dir: Path) -> dict[str, Any]:
     return summary if isinstance(summary, dict) else {}
 
 
-def _verified_files(out_dir: Path) -> set[str]:
-    """The files of the earlier run in ``out_dir`` that limbsim wrote and nobody changed since:
-    plain names its summary's checksums list, whose content still has that checksum."""
+def _checked_files(out_dir: Path) -> dict[str, bool]:
+    """Each file the checksums of ``out_dir/summary.json`` list, and whether it is there with
+    that checksum (never for a name that is not a plain file name inside the folder): empty
+    without a readable summary."""
     listed = _summary_of(out_dir).get("checksums")
     if not isinstance(listed, dict):
-        return set()
-    out = set()
+        return {}
+    out = {}
     for name, digest in listed.items():
-        if isinstance(name, str) and name == Path(name).name and name not in ("", ".", ".."):
-            path = out_dir / name
-            if path.is_file() and _sha256(path) == digest:
-                out.add(name)
-    if out:
-        out.add("summary.json")
+        plain = isinstance(name, str) and name == Path(name).name and name not in ("", ".", "..")
+        path = out_dir / str(name)
+        out[str(name)] = plain and path.is_file() and _sha256(path) == digest
     return out
+
+
+def _verified_files(out_dir: Path) -> set[str]:
+    """The files of the earlier run in ``out_dir`` that limbsim wrote and nobody changed since
+    (with its summary, when there are any)."""
+    same = {name for name, ok in _checked_files(out_dir).items() if ok}
+    return same | {"summary.json"} if same else same
 
 
 def _sha256(path: Path) -> str:

@@ -129,27 +129,30 @@ def _function(head: list[str], body: list[str], indent: str = "    ") -> str:
     return "\n".join(head + [indent + line for line in body]) + "\n"
 
 
-def time_inputs_source(st: Structure) -> str:
-    """Source of ``time_inputs(t, km)``: every present term's time-only inputs, a tuple (one
-    0.0 when there are none, so that its type is a tuple of floats)."""
+def _time_inputs(st: Structure) -> tuple[Emitter, list[str]]:
+    """The emitter holding the code of every present term's time-only inputs (its
+    ``timed_at`` gives each term's first one), and their expressions in order."""
     g = Emitter(st)
     g.line("J = km.joints")
     values: list[str] = []
     for term, key in st.present():
         g.timed_at[term.name] = len(values)
         values += term.time_inputs(g, key)
+    return g, values
+
+
+def time_inputs_source(st: Structure) -> str:
+    """Source of ``time_inputs(t, km)``: every present term's time-only inputs, a tuple (one
+    0.0 when there are none, so that its type is a tuple of floats)."""
+    g, values = _time_inputs(st)
     g.line(f"return ({', '.join(values or ['0.0'])},)")
     return _function(_head("time_inputs", "t, km"), g.body)
 
 
 def _emitter(st: Structure, signals: bool, lanes: bool) -> Emitter:
-    """An emitter that has run every present term (the time inputs' offsets first)."""
+    """A fresh emitter for the right-hand side, knowing where each term's time inputs sit."""
     g = Emitter(st, signals=signals, lanes=lanes)
-    at = 0
-    probe = Emitter(st)
-    for term, key in st.present():
-        g.timed_at[term.name] = at
-        at += len(term.time_inputs(probe, key))
+    g.timed_at = _time_inputs(st)[0].timed_at
     return g
 
 

@@ -74,7 +74,7 @@ def term_table(chain: Chain, term: str, per_joint: Mapping[str, Any] | None) -> 
     joint names to the term's parameters (a parameter set may name joints the chain lacks:
     they are not used); a joint without is at the term's defaults (absent)."""
     t = by_name(term)
-    rows = np.tile([p.default for p in t.params], (chain.n, 1)).astype(float)
+    rows = term_rows(t, joint_rows(chain.n)).copy()
     for j, joint in enumerate(chain.joints):
         config = (per_joint or {}).get(joint)
         if config is not None:

@@ -13,6 +13,7 @@ terms' in the kernel model's ``joints`` table; a ``model`` term has one row for 
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -56,8 +57,9 @@ class State:
 DISSIPATED, WORK = 1.0, -1.0
 
 
-class Term:
-    """Base of the term declarations; a term module subclasses it and sets ``TERM``.
+class Term(ABC):
+    """Base of the term declarations; a term module subclasses it and sets ``TERM`` (it must
+    define :meth:`present` and :meth:`emit`).
 
     Attributes
     ----------
@@ -94,12 +96,18 @@ class Term:
         """Parameter ``name`` of the term's rows (its column on the last axis)."""
         return rows[..., [p.name for p in self.params].index(name)]
 
+    def joints_with(self, rows: np.ndarray, *names: str) -> tuple[bool, ...] | None:
+        """Per joint, whether any variant of joint rows (N, n, width) has one of parameters
+        ``names`` nonzero; None when no joint has (the usual presence of a joint term)."""
+        on = np.any(np.any([self.column(rows, name) != 0.0 for name in names], axis=0), axis=0)
+        return tuple(bool(b) for b in on) if on.any() else None
+
     # -- structure ------------------------------------------------------------------------
+    @abstractmethod
     def present(self, rows: np.ndarray) -> Any:
         """The term's part of the compiled structure from its rows: (N, n, width) for a joint
         term (every variant of a batch), (width,) for a model term, (N, m, row) for muscles.
         Hashable; a falsy key means the term is absent and emits no code."""
-        raise NotImplementedError
 
     def tag(self, key: Any) -> str:
         """A short file-name part for ``key`` (per-joint flags as 0/1 digits)."""
@@ -115,10 +123,10 @@ class Term:
         """Expressions that depend on time only, evaluated once per stage time (``g.timed``)."""
         return []
 
+    @abstractmethod
     def emit(self, g: Emitter, key: Any) -> None:
         """Write the term's code: its joint moments (``g.torque``), state rates (``g.rate``),
         power (``g.power``) and signals (``g.signal``)."""
-        raise NotImplementedError
 
     def stored_energy(self, g: Emitter, key: Any) -> list[str]:
         """Expressions of the potential energy the term stores (an elastic moment), J."""

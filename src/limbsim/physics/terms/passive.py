@@ -102,12 +102,11 @@ class Passive(Term):
         return config_row(config)
 
     def present(self, rows: np.ndarray) -> Any:
-        elastic = np.any((self.column(rows, "k1") != 0.0) | (self.column(rows, "k3") != 0.0),
-                         axis=0)
-        damping = np.any(self.column(rows, "c") != 0.0, axis=0)
-        if not (elastic.any() or damping.any()):
+        elastic, damping = self.joints_with(rows, "k1", "k3"), self.joints_with(rows, "c")
+        if elastic is None and damping is None:
             return None
-        return (tuple(bool(b) for b in elastic), tuple(bool(b) for b in damping))
+        off = (False,) * rows.shape[1]
+        return (elastic or off, damping or off)
 
     def tag(self, key: Any) -> str:
         elastic, damping = key

@@ -86,8 +86,7 @@ class PD(Term):
         return config_row(config)
 
     def present(self, rows: np.ndarray) -> Any:
-        on = np.any((self.column(rows, "kp") != 0.0) | (self.column(rows, "kd") != 0.0), axis=0)
-        return tuple(bool(b) for b in on) if on.any() else None
+        return self.joints_with(rows, "kp", "kd")
 
     def time_inputs(self, g: Any, key: Any) -> list[str]:
         values = []

@@ -30,8 +30,7 @@ class Tone(Term):
     example = {"joints": {"knee": {"tone": {"torque_n_m": -3.0}}}}
 
     def present(self, rows: np.ndarray) -> Any:
-        on = np.any(self.column(rows, "torque_n_m") != 0.0, axis=0)
-        return tuple(bool(b) for b in on) if on.any() else None
+        return self.joints_with(rows, "torque_n_m")
 
     def emit(self, g: Any, key: Any) -> None:
         for j in range(g.n):
