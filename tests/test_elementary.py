@@ -1,5 +1,10 @@
 """The inline sin, cos and exp of the kernels against numpy (libm), in ulp, over wide ranges."""
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -95,3 +100,39 @@ def test_exp_of_nan_is_nan() -> None:
     got = np.empty(1)
     _exp_all(np.array([np.nan]), got)
     assert np.isnan(got[0])
+
+
+_AVX2_PROBE = """
+import re
+import numpy as np
+from limbsim._jit import kernel
+from limbsim.physics import elementary
+
+@kernel()
+def lanes(x, out):
+    for l in range(x.shape[0]):
+        s, c = elementary.sincos_bounded(x[l])
+        out[l] = elementary.exp(s) + c
+
+x = np.linspace(-3, 3, 64)
+lanes(x, np.empty(64))
+asm = "\\n".join(lanes.inspect_asm().values())
+print(len(re.findall(r"\\bvcvtt[sp]d2(si|qq)", asm)),
+      len(re.findall(r"\\bvfn?m(add|sub)\\d+pd\\s[^\\n]*ymm", asm)), len(re.findall("zmm", asm)))
+"""
+
+
+def test_the_lane_functions_vectorize_on_avx2_without_int_conversions(tmp_path: Path) -> None:
+    """Compiled for Haswell (AVX2, no AVX-512): a loop over lanes of sincos_bounded and exp has
+    no double-to-int conversion (packed only with AVX-512DQ: LLVM would take the loop apart) and
+    its multiply-adds are on 4-double ymm registers (issue #18)."""
+    env = dict(os.environ, NUMBA_CPU_NAME="haswell", NUMBA_CPU_FEATURES="",
+               NUMBA_CACHE_DIR=str(tmp_path))
+    probe = tmp_path / "probe.py"  # a file: numba caches no function of a -c string
+    probe.write_text(_AVX2_PROBE)
+    out = subprocess.run([sys.executable, str(probe)], env=env, check=True,
+                         capture_output=True, text=True).stdout.split()
+    conversions, packed_fma, zmm = (int(v) for v in out)
+    assert conversions == 0
+    assert packed_fma >= 20  # sin, cos and exp polynomials, 4 lanes a vector
+    assert zmm == 0  # the probe really compiled for AVX2

@@ -8,17 +8,27 @@ costs the unrolled right-hand sides as much again. These versions are inlined:
   polynomials of fdlibm's ``__kernel_sin`` / ``__kernel_cos`` (Sun Microsystems, freely
   distributable), accurate to about 1 ulp on [-pi/4, pi/4]. Arguments beyond
   ``REDUCTION_LIMIT`` fall back to libm, where a three-part pi/2 no longer reduces exactly.
-- :func:`exp`: x = (32 m + j) ln2/32 + r with |r| <= ln2/64 (Cody-Waite, fdlibm's two-part ln 2),
-  exp x = 2^m 2^(j/32) p(r) with a table of 2^(j/32) and the degree-6 Taylor polynomial of
-  exp r (truncation below 4e-18 relative); overflow to inf above ``EXP_MAX``, 0 below
-  ``EXP_MIN``, NaN kept.
+- :func:`exp`: x = k ln2 + r with |r| <= ln2/2 (Cody-Waite, fdlibm's two-part ln 2),
+  exp x = 2^k p(r) with the degree-13 Taylor polynomial of exp r (truncation below 6e-18
+  relative) by Estrin's scheme; overflow to inf above ``EXP_MAX``, 0 below ``EXP_MIN``, NaN kept.
+
+No function here converts between double and int64: LLVM packs that conversion only with
+AVX-512DQ, and on AVX2 it takes a loop over lanes apart for it (issue #18). A rounded integer is
+read from the bits of the double ``y + 1.5 2^52`` instead, and 2^k is built in a double's exponent
+bits (bit casts, integer additions and shifts: packed on AVX2 and AVX-512); and exp has no table,
+whose lookups would be gathers, which LLVM does not find worth vectorizing on AVX2.
 
 Both are tested against numpy over a wide range (tests/test_elementary.py): within 2 ulp.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
 
 from limbsim._jit import njit
 
@@ -49,16 +59,35 @@ _C4 = -2.75573143513906633035e-07
 _C5 = 2.08757232129817482790e-09
 _C6 = -1.13596475577881948265e-11
 
+#: the bits of _ROUND: those of y + _ROUND, for an integer |y| < 2^51, are y more (so the rounded
+#: integer is also at hand as an int64, without a conversion)
+_ROUND_BITS = int(np.float64(_ROUND).view(np.int64))
+
+
+@intrinsic
+def _bits(typingctx, x):  # type: ignore[no-untyped-def]
+    """The bits of double ``x`` as an int64 (a bit cast: no instruction)."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.bitcast(args[0], ir.IntType(64))
+    return types.int64(types.float64), codegen
+
+
+@intrinsic
+def _from_bits(typingctx, bits):  # type: ignore[no-untyped-def]
+    """The double whose bits are int64 ``bits`` (a bit cast: no instruction)."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.bitcast(args[0], ir.DoubleType())
+    return types.float64(types.int64), codegen
+
 
 @njit(inline="always")
 def sincos(x):  # type: ignore[no-untyped-def]
     """(sin x, cos x), accurate to ~1 ulp for |x| <= REDUCTION_LIMIT, libm's beyond."""
     if not abs(x) <= REDUCTION_LIMIT:  # also NaN
         return np.sin(x), np.cos(x)
-    k, s, c = _sincos_reduced(x)
+    quadrant, s, c = _sincos_reduced(x)
     # the quadrant k mod 4 by branches: a simulated angle keeps its quadrant for many steps, so
     # they are predicted (faster than the selects of sincos_bounded)
-    quadrant = int(k) & 3
     if quadrant == 0:
         return s, c
     if quadrant == 1:
@@ -73,8 +102,7 @@ def sincos_bounded(x):  # type: ignore[no-untyped-def]
     """:func:`sincos` without the libm call and with the quadrant by selects, which keeps a loop
     over lanes vectorizable: the same values, and NaN beyond REDUCTION_LIMIT (the batch kernels
     rerun such a lane with :func:`sincos`)."""
-    k, s, c = _sincos_reduced(x)
-    quadrant = int(k) & 3
+    quadrant, s, c = _sincos_reduced(x)
     swap = (quadrant & 1) == 1
     sin_x = c if swap else s
     cos_x = s if swap else c
@@ -86,8 +114,10 @@ def sincos_bounded(x):  # type: ignore[no-untyped-def]
 
 @njit(inline="always")
 def _sincos_reduced(x):  # type: ignore[no-untyped-def]
-    """(k, sin r, cos r) for x = k pi/2 + r, |r| <= pi/4 (|x| <= REDUCTION_LIMIT)."""
-    k = (x * _TWO_OVER_PI + _ROUND) - _ROUND
+    """(k mod 4, sin r, cos r) for x = k pi/2 + r, |r| <= pi/4 (|x| <= REDUCTION_LIMIT); k mod 4
+    from the bits of the rounded double (no conversion to int64: see :func:`exp`)."""
+    rounded = x * _TWO_OVER_PI + _ROUND
+    k = rounded - _ROUND
     r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
     r = r - k * _PIO2_3T
     z = r * r
@@ -95,34 +125,43 @@ def _sincos_reduced(x):  # type: ignore[no-untyped-def]
     hz = 0.5 * z
     w = 1.0 - hz
     c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
-    return k, s, c
+    return _bits(rounded) & 3, s, c
 
 
 #: exp overflows above this (the largest x with a finite exp x) and is 0 below EXP_MIN.
 EXP_MAX = 7.09782712893383973096e02
 EXP_MIN = -7.45133219101941108420e02
-_INV_L = 32.0 / np.log(2.0)
-# ln 2 / 32 in two parts (fdlibm's ln2_hi has 32 significant bits, so k * _L_HI is exact)
-_L_HI = 6.93147180369123816490e-01 / 32.0
-_L_LO = 1.90821492927058770002e-10 / 32.0
-#: 2^(j/32), j = 0..31, and 2^e for e in [_POW2_LO, 513] (two factors reach 2^-1075..2^1024).
-_EXP2_J = np.exp2(np.arange(32) / 32.0)
-_POW2_LO = -540
-_POW2 = np.ldexp(1.0, np.arange(_POW2_LO, 514))
+_INV_LN2 = 1.0 / np.log(2.0)
+# ln 2 in two parts (fdlibm's ln2_hi has 32 significant bits, so k * _LN2_HI is exact)
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+#: 1/n!, n = 2..13: exp r = 1 + r (1 + r Q(r)) with Q(r) the sum of _F[n] r^(n - 2)
+_F = [1.0 / math.factorial(n) for n in range(14)]
+(_F2, _F3, _F4, _F5, _F6, _F7, _F8, _F9, _F10, _F11, _F12, _F13) = _F[2:]
 
 
 @njit(inline="always")
 def exp(x):  # type: ignore[no-untyped-def]
-    """e^x, within 2 ulp of libm's over the whole range."""
-    if not EXP_MIN <= x <= EXP_MAX:
+    """e^x, within 2 ulp of libm's over the whole range (see the module's docstring).
+
+    x = k ln2 + r, exp x = p(r) 2^h 2^(k-h) with h = floor(k/2): each factor is a normal double
+    over the whole range (k from -1075 to 1024), made of its exponent bits; p is the Taylor
+    polynomial 1 + r (1 + r Q(r)) of degree 13, Q by Estrin's scheme, so the chain of dependent
+    multiply-adds that a single run waits on is no longer than a degree-6 Horner polynomial's
+    (1.1 ulp at most, as Horner: the low terms set the rounding); inf above EXP_MAX, 0 below
+    EXP_MIN, NaN kept."""
+    if not EXP_MIN <= x <= EXP_MAX:  # branches, predicted in a single run, selects in lanes
         if x > EXP_MAX:
             return np.inf
         return 0.0 if x < EXP_MIN else x  # x is NaN
-    k = (x * _INV_L + _ROUND) - _ROUND
-    r = (x - k * _L_HI) - k * _L_LO
-    p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0
-                                                                          + r * (1.0 / 720.0))))))
-    ki = int(k)
-    m = ki >> 5
-    half = m >> 1
-    return p * _EXP2_J[ki & 31] * _POW2[half - _POW2_LO] * _POW2[m - half - _POW2_LO]
+    rounded = x * _INV_LN2 + _ROUND
+    k = rounded - _ROUND
+    ki = _bits(rounded) - _ROUND_BITS  # k as an int64, without a conversion
+    r = (x - k * _LN2_HI) - k * _LN2_LO
+    r2 = r * r
+    r4 = r2 * r2
+    q = (((_F2 + r * _F3) + r2 * (_F4 + r * _F5)) + r4 * ((_F6 + r * _F7) + r2 * (_F8 + r * _F9))
+         + (r4 * r4) * ((_F10 + r * _F11) + r2 * (_F12 + r * _F13)))
+    half = ki >> 1
+    return (1.0 + r * (1.0 + r * q)) * _from_bits((half + 1023) << 52) * _from_bits(
+        (ki - half + 1023) << 52)
