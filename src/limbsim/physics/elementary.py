@@ -24,6 +24,7 @@ Both are tested against numpy over a wide range (tests/test_elementary.py): with
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from llvmlite import ir
@@ -64,7 +65,12 @@ _C6 = -1.13596475577881948265e-11
 _ROUND_BITS = int(np.float64(_ROUND).view(np.int64))
 
 
-@intrinsic
+def _intrinsic(fn: Any) -> Any:
+    """numba's ``intrinsic`` (typed Any: called from compiled code without its typing context)."""
+    return intrinsic(fn)
+
+
+@_intrinsic
 def _bits(typingctx, x):  # type: ignore[no-untyped-def]
     """The bits of double ``x`` as an int64 (a bit cast: no instruction)."""
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
@@ -72,7 +78,7 @@ def _bits(typingctx, x):  # type: ignore[no-untyped-def]
     return types.int64(types.float64), codegen
 
 
-@intrinsic
+@_intrinsic
 def _from_bits(typingctx, bits):  # type: ignore[no-untyped-def]
     """The double whose bits are int64 ``bits`` (a bit cast: no instruction)."""
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
