@@ -339,25 +339,52 @@ def energy_columns_of(st: Structure) -> list[str]:
             + [name for name, _, _ in layout.energy_states()] + ["total_energy_j"])
 
 
+def _stored_energy_body(st: Structure, lanes: bool) -> tuple[Emitter, list[str]]:
+    """The lines that set ``kin``, ``pot`` and ``el`` (T, V, U, J) of state ``x`` (of lane l),
+    and the energy-account sum to add to them: the sums in the order of
+    :func:`limbsim.physics.dynamics.kinetic_energy` and ``potential_energy``."""
+    n = st.n
+    g = Emitter(st, lanes=lanes)
+    dims = {"A": (n, n), "B": (n, n), "Gs": (n,), "Gk": (n,)}
+
+    def chain(array: str, *index: int) -> str:
+        if not lanes:
+            return f"km.{array}[{', '.join(map(str, index))}]"
+        return f"km.{array}[{int(np.ravel_multi_index(index, dims[array])) * LANES} + l]"
+
+    sincos = "sincos_bounded" if lanes else "sincos"
+    g.line("J = km.joints")
+    for i in range(n):
+        g.line(f"th{i}, w{i} = {g.x(i)}, {g.x(n + i)}")
+        g.line(f"q{i} = km.sigma[{i}] * (th{i} - {'km.base' if i == 0 else f'th{i - 1}'})")
+    stored = [u for term, key in st.present() for u in term.stored_energy(g, key)]
+    g.line("kin = 0.0")
+    for i in range(n):
+        g.line(f"kin += 0.5 * {chain('A', i, i)} * w{i} * w{i}")
+        for j in range(i + 1, n):
+            g.line(f"sd, cd = elementary.{sincos}(th{i} - th{j})")
+            g.line(f"kin += dynamics.mass_entry({chain('A', i, j)}, {chain('B', i, j)}, sd, cd)"
+                   f" * w{i} * w{j}")
+    g.line("pot = 0.0")
+    for i in range(n):
+        g.line(f"s, c = elementary.{sincos}(th{i})")
+        g.line(f"pot -= {chain('Gs', i)} * c - {chain('Gk', i)} * s")
+    g.line(f"el = {' + '.join(['0.0', *stored])}")
+    account = "".join(f" {'+' if sign > 0 else '-'} {g.x(i)}"
+                      for _, i, sign in g.layout.energy_states())
+    return g, [account]
+
+
 def energy_source(st: Structure) -> str:
     """Source of the energy account of ``st``: ``stored_energy(km, x)`` = (T, V, U),
     ``energy_balance(km, x)`` = T + V + U + dissipated - work (constant for an exact solution),
-    and ``energy_columns(km, X, out)``."""
-    n = st.n
+    ``energy_columns(km, X, out)``, and for a structure with lanes ``energy_balance_lanes(X, km,
+    E)``: every lane's balance at once (the batch's divergence check, vectorized like
+    ``rhs_lanes``)."""
     layout = StateLayout.of(st)
-    g = Emitter(st)
-    g.line("J = km.joints")
-    for i in range(n):
-        prev = "km.base" if i == 0 else f"x[{i - 1}]"
-        g.line(f"q{i} = km.sigma[{i}] * (x[{i}] - {prev})")
-    stored = [u for term, key in st.present() for u in term.stored_energy(g, key)]
-    g.line(f"kin = dynamics.kinetic_energy(km.A, km.B, x[:{n}], x[{n}:{2 * n}])")
-    g.line("pot = dynamics.potential_energy(km.Gs, km.Gk, x[:" + str(n) + "])")
-    g.line(f"el = {' + '.join(['0.0', *stored])}")
-    g.line("return kin, pot, el")
-    account = "".join(f" {'+' if sign > 0 else '-'} x[{i}]" for _, i, sign in layout.energy_states())
+    g, (account,) = _stored_energy_body(st, lanes=False)
     parts = [_function(["@njit()", "def stored_energy(km, x):  # type: ignore[no-untyped-def]"],
-                       g.body),
+                       g.body + ["return kin, pot, el"]),
              _function(["@njit()", "def energy_balance(km, x):  # type: ignore[no-untyped-def]"],
                        ["kin, pot, el = stored_energy(km, x)", f"return kin + pot + el{account}"]),
              _function(["@njit()",
@@ -370,6 +397,11 @@ def energy_source(st: Structure) -> str:
                           for m, (_, i, _) in enumerate(layout.energy_states())]
                        + [f"    o[{3 + len(layout.energy_states())}] = "
                           f"energy_balance(km, X[k])"])]
+    if st.lanes:
+        g, (account,) = _stored_energy_body(st, lanes=True)
+        parts.append(_function(_head("energy_balance_lanes", "X, km, E", inline=False)
+                               + [f"    for l in range({LANES}):"],
+                               g.body + [f"E[l] = kin + pot + el{account}"], "        "))
     return "\n\n".join(parts)
 
 

@@ -274,7 +274,9 @@ def run_chunk_lanes(km, scale_m, scale_h, X0, J, MU, ST, t0, dt, nsteps, save_ev
     advanced by the vectorized right-hand side ``rhs_lanes`` (a ``Structure.lanes`` structure).
 
     Every lane does what :func:`integrate_fixed` does for its variant, operation for operation
-    (a last, partial block is padded with copies of its first variant). A lane that stops early
+    (a last, partial block is padded with copies of its first variant), the energy account by
+    the vectorized ``energy_balance_lanes`` (a per-lane scalar check cost as much as the steps
+    between two checks). A lane that stops early
     (a pivot, a non-finite state, the energy account) is taken out of the block and its variant
     run again by :func:`integrate_fixed` itself, so that its status, steps and saved states are
     exactly the single run's."""
@@ -314,11 +316,12 @@ def run_chunk_lanes(km, scale_m, scale_h, X0, J, MU, ST, t0, dt, nsteps, save_ev
             for i in range(nx):
                 X[i * W + l] = x[i] = X0[v, i]
             tol[l] = energy_tolerance(kmv, x, energy_frac)
-            e0[l] = energy_balance(kmv, x)  # type: ignore[name-defined]  # noqa: F821
             if l < L:
                 for i in range(nx):
                     out[v, 0, i] = x[i]
         lk = LaneModel(A, B, Gs, Gk, km.sigma, km.base, JL, km.model)
+        energy = np.empty(W)
+        energy_balance_lanes(X, lk, e0)  # type: ignore[name-defined]  # noqa: F821
         K = np.empty(4 * nx * W)
         XT, XN = np.empty(nx * W), np.empty(nx * W)
         pivots = np.empty(4 * W, dtype=np.bool_)
@@ -347,13 +350,9 @@ def run_chunk_lanes(km, scale_m, scale_h, X0, J, MU, ST, t0, dt, nsteps, save_ev
                 nsaved += 1
                 to_save = save_every
             if k % ENERGY_CHECK_EVERY == 0:
-                for l in range(L):
-                    if alive[l]:
-                        v = lo + l
-                        kmv = variant_model(km, AE[l], BE[l], GsE[l], GkE[l], J[v], MU[v], ST[v])
-                        for i in range(nx):
-                            x[i] = X[i * W + l]
-                        alive[l] = not energy_balance(kmv, x) - e0[l] > tol[l]  # type: ignore[name-defined]  # noqa: F821
+                energy_balance_lanes(X, lk, energy)  # type: ignore[name-defined]  # noqa: F821
+                for l in range(W):
+                    alive[l] &= not energy[l] - e0[l] > tol[l]
         stages = np.empty((6, nx))
         for l in range(L):
             v = lo + l

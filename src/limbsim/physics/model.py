@@ -274,14 +274,17 @@ class StateLayout:
 
     def initial(self, sigma: np.ndarray, base: float, q: np.ndarray, qd: np.ndarray,
                 **values: float) -> np.ndarray:
-        """The state at joint angles q and velocities qd (rad, rad/s), every other state at
-        its initial value unless given by name in ``values``."""
-        x = np.array([e.initial for e in self.entries])
+        """The state at joint angles q and velocities qd (rad, rad/s; (..., n): one state per
+        row), every other state at its initial value unless given by name in ``values``."""
+        q = np.asarray(q, dtype=float)
+        x = np.empty(q.shape[:-1] + (self.size,))
+        x[...] = [e.initial for e in self.entries]
         n = self.structure.n
-        x[:n] = segment_angles(sigma, base, np.asarray(q, dtype=float))
-        x[n:2 * n] = np.cumsum(np.asarray(sigma) * np.asarray(qd, dtype=float))  # base fixed
+        x[..., :n] = segment_angles(sigma, base, q)
+        x[..., n:2 * n] = np.cumsum(np.asarray(sigma) * np.asarray(qd, dtype=float),
+                                    axis=-1)  # base fixed
         for name, v in values.items():
-            x[self.names.index(name)] = v
+            x[..., self.names.index(name)] = v
         return x
 
     def joint_state(self, sigma: np.ndarray, base: float, states: np.ndarray

@@ -221,8 +221,8 @@ class Batch:
         structure = Structure.of(self.km, J, MU)
         layout = StateLayout.of(structure, tuple(s.name for s in chain.segments),
                                 self.muscle_names, chain.joints)
-        X0 = np.stack([layout.initial(chain.sigma, chain.base_rad, q0[v], qd0[v])
-                       for v in range(N)]) if N else np.empty((0, layout.size))
+        n = len(chain.joints)
+        X0 = layout.initial(chain.sigma, chain.base_rad, q0.reshape(N, n), qd0.reshape(N, n))
         # every `every`-th state and the last one reached (a run stopped early saves no more)
         nsave = nsteps // every + 1 + (1 if nsteps % every else 0)
         states = np.empty((N, nsave, layout.size))
