@@ -9,12 +9,15 @@ OUT ?= out/demo
 
 setup: $(STAMP)
 
-# The venv is rebuilt from the pinned lock whenever the lock or the project metadata changes.
+# The venv is rebuilt from the pinned lock whenever the lock or the project metadata changes,
+# and the built-in scenarios' kernels are compiled into numba's cache (limbsim warmup), so that
+# no first run waits for them.
 $(STAMP): requirements.lock pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade "pip==24.3.1"
 	$(BIN)/python -m pip install --quiet -r requirements.lock
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(BIN)/limbsim warmup
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -27,9 +30,11 @@ lint: $(STAMP)
 test: lint
 	$(BIN)/python -m pytest -n 2 tests
 
+# ISA=avx2 compiles for Haswell (AVX2) on any x86-64 machine, into a JIT cache of its own.
+BENCH_ENV := $(if $(filter avx2,$(ISA)),NUMBA_CPU_NAME=haswell NUMBA_CPU_FEATURES= NUMBA_CACHE_DIR=$(VENV)/numba-avx2,)
 bench: $(STAMP)
-	$(BIN)/python benchmarks/run.py
-	$(BIN)/python benchmarks/sweep_fit.py
+	$(BENCH_ENV) $(BIN)/python benchmarks/run.py
+	$(BENCH_ENV) $(BIN)/python benchmarks/sweep_fit.py
 
 # docs/validation.md: every cross-check (OpenSim, MuJoCo, literature, seeds); fails on a violation.
 validate: $(STAMP)

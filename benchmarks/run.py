@@ -2,9 +2,13 @@
 
 Every comparison runs the same model with the same integrator and step in this one process;
 these machines are noisy, so each timing is the best of ``REPEATS`` and ratios are computed
-within the run. Results are printed as a table, followed by each target of issue #7 (``TARGETS``)
-as met or missed by how much, and written to ``benchmarks/results.json`` so that they can be
-compared across commits.
+within the run. Results are printed as a table with the instruction set the kernels were
+compiled for (AVX-512, AVX2, NEON: :func:`limbsim._jit.target_isa`) beside every number, followed
+by each target of issues #7 and #18 (``TARGETS``, ratios within the run) as met or missed by how
+much, and written to ``benchmarks/results-<isa>.json`` so that they can be compared across
+commits. ``make bench ISA=avx2`` compiles for Haswell (AVX2, 4 doubles per vector) on any x86-64
+machine, into a cache of its own: the same cores, so it shows what the vector width costs, not
+what a slower core does.
 
 Cases (issues 3, 4 and 7):
 - arm: the course arm (BW 70 kg, BH 1.72 m) with joint damping c = 0.2/0.3/0.1 N m s/rad from
@@ -45,18 +49,27 @@ REPEATS = 5
 DT_S = 1e-3
 START_DEG = {"shoulder": 35.0, "elbow": -15.0, "wrist": -10.0}
 DAMPING = {"shoulder": 0.2, "elbow": 0.3, "wrist": 0.1}
-#: Issue #7's targets: (case, measure, bound, "max" for an upper or "min" for a lower bound).
-TARGETS = (("arm", "limbsim_ns_per_step", 250.0, "max"),
-           ("arm", "ratio_rollout_over_limbsim", 20.0, "min"),
-           ("arm", "max_abs_diff_rad_vs_mujoco", 1e-10, "max"),
-           ("arm-springs-pd", "limbsim_ns_per_step", 450.0, "max"),
-           ("arm-springs-pd", "max_abs_diff_rad_vs_mujoco", 1e-10, "max"),
-           ("batch", "limbsim_ns_per_sim_step", 60.0, "max"),
-           ("batch", "ratio_rollout_over_limbsim", 40.0, "min"),
-           ("knee-extension", "limbsim_10s_ms", 3.0, "max"),
-           ("cli_knee_pendulum", "warm_s", 1.0, "max"),
-           ("cli_knee_pendulum", "cold_s", 6.0, "max"))
-RESULTS = Path(__file__).with_name("results.json")
+#: The targets of issues #7 and #18, each a ratio of two measurements of this run (or an
+#: agreement): (name, case, measure, divided by (case, measure) or None, bound, "max"/"min").
+TARGETS = (("arm vs mujoco.rollout", "arm", "ratio_rollout_over_limbsim", None, 25.0, "min"),
+           ("arm agrees with MuJoCo, rad", "arm", "max_abs_diff_rad_vs_mujoco", None, 1e-10, "max"),
+           ("springs+PD agrees with MuJoCo, rad", "arm-springs-pd", "max_abs_diff_rad_vs_mujoco",
+            None, 1e-10, "max"),
+           ("springs+PD single / arm single", "arm-springs-pd", "limbsim_ns_per_step",
+            ("arm", "limbsim_ns_per_step"), 1.8, "max"),
+           ("batch vs mujoco.rollout (2 threads)", "batch", "ratio_rollout_over_limbsim", None,
+            100.0, "min"),
+           ("batch springs+PD / batch damped arm", "batch-springs-pd", "limbsim_ns_per_sim_step",
+            ("batch", "limbsim_ns_per_sim_step"), 2.0, "max"),
+           ("knee-pendulum batch per core / single step", "knee-pendulum-batch",
+            "ns_per_sim_step_per_core", ("knee-pendulum", "limbsim_ns_per_step"), 0.3, "max"),
+           ("knee extension 10 s / knee-pendulum 10 s", "knee-extension", "limbsim_10s_ms",
+            ("knee-pendulum", "limbsim_10s_ms"), 2.5, "max"),
+           ("CLI warm, s", "cli_knee_pendulum", "warm_s", None, 1.0, "max"),
+           ("CLI cold, s", "cli_knee_pendulum", "cold_s", None, 6.0, "max"))
+def results_path(isa: str) -> Path:
+    """benchmarks/results-<isa>.json: one file per instruction set, to compare across commits."""
+    return Path(__file__).with_name(f"results-{isa.lower().replace('-', '').split()[0]}.json")
 
 
 def _best(fn: Any, repeats: int = REPEATS) -> float:
@@ -287,7 +300,7 @@ def bench_knee(report: dict[str, Any]) -> None:
     pend = limbsim.load_scenario("knee-pendulum")
     limbsim.run(pend)
     pw = min(limbsim.run(pend).stats["wall_time_s"] for _ in range(REPEATS))
-    case: dict[str, Any] = {"limbsim_ns_per_step": pw / 10_000 * 1e9}
+    case: dict[str, Any] = {"limbsim_ns_per_step": pw / 10_000 * 1e9, "limbsim_10s_ms": pw * 1e3}
     try:
         from limbsim.io.export.mjcf import installed_passive_callback, mujoco_passive_callback
         from limbsim.model.chain import build_chain
@@ -303,6 +316,21 @@ def bench_knee(report: dict[str, Any]) -> None:
     except ImportError:
         pass
     report["knee-pendulum"] = case
+
+
+def bench_knee_batch(report: dict[str, Any]) -> None:
+    """10,000 knee-pendulum variants (body mass 60..90 kg) x 1 s on every core, against the
+    single run of bench_knee (issue #18): the cost of a step per core."""
+    from limbsim.sim.batch import Batch
+
+    b = Batch.from_scenario("knee-pendulum")
+    n, steps = 10_000, 1000
+    mass = np.linspace(60.0, 90.0, n)
+    b.run(64, duration=0.05)
+    wall = _best(lambda: b.run(n, duration=1.0, keep="final", mass_kg=mass), repeats=3)
+    cores = os.cpu_count() or 1
+    report["knee-pendulum-batch"] = {"ns_per_sim_step": wall / (n * steps) * 1e9,
+                                     "ns_per_sim_step_per_core": wall * cores / (n * steps) * 1e9}
 
 
 def bench_cli(report: dict[str, Any]) -> None:
@@ -363,30 +391,37 @@ def bench_floor(report: dict[str, Any]) -> None:
 
 
 def main() -> int:
-    report: dict[str, Any] = {"machine": {"cpus": os.cpu_count()}, "dt_s": DT_S}
-    for bench in (bench_arm, bench_arm_springs_pd, bench_batch, bench_knee, bench_cli,
-                  bench_floor):
+    from limbsim._jit import target_isa
+
+    isa = target_isa()
+    report: dict[str, Any] = {"machine": {"cpus": os.cpu_count(), "isa": isa}, "dt_s": DT_S}
+    for bench in (bench_arm, bench_arm_springs_pd, bench_batch, bench_knee, bench_knee_batch,
+                  bench_cli, bench_floor):
         t = time.perf_counter()
         bench(report)
         print(f"[{bench.__name__} {time.perf_counter() - t:.1f} s]", file=sys.stderr)
-    RESULTS.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"{'case':<22} {'measure':<44} {'value':>12}")
+    results = results_path(isa)
+    results.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"{'case':<22} {'measure':<44} {'value':>12}  isa")
     for case, values in report.items():
-        if not isinstance(values, dict):
+        if not isinstance(values, dict) or case == "machine":
             continue
         for key, value in values.items():
             shown = f"{value:12.4g}" if isinstance(value, float) else f"{value!s:>12}"
-            print(f"{case:<22} {key:<44} {shown}")
-    for case, measure, bound, kind in TARGETS:
+            print(f"{case:<22} {key:<44} {shown}  {isa}")
+    for name, case, measure, over, bound, kind in TARGETS:
         got = report.get(case, {}).get(measure)
+        if over is not None and got is not None:
+            base = report.get(over[0], {}).get(over[1])
+            got = got / base if base else None
         if got is None:
-            print(f"target {case} {measure}: not measured (a peer is not installed)")
+            print(f"target {name}: not measured (a peer is not installed)")
             continue
         met = got <= bound if kind == "max" else got >= bound
         short = got / bound if kind == "max" else bound / got
         verdict = "met" if met else f"missed by {short:.2f}x"
-        print(f"target {case} {measure}: {got:.4g} vs {kind} {bound:.4g}: {verdict}")
-    print(f"wrote {RESULTS}")
+        print(f"target {name}: {got:.4g} vs {kind} {bound:.4g} ({isa}): {verdict}")
+    print(f"wrote {results}")
     return 0
 
 

@@ -4,7 +4,8 @@ Sweep: a population of knee-pendulum runs (body mass ~ normal(75, 12) kg truncat
 height ~ uniform(1.55, 1.95) m), 5 s each, RK4 at dt 1 ms, every metric, chunks of 10,000 runs
 written to Parquet, in-process on all cores. Run in a fresh interpreter, so that its peak
 resident memory (``resource.getrusage``, ru_maxrss) is the sweep's own. Targets: 100,000 runs in
-<= 60 s, peak memory <= 2 GB.
+<= 30 s, peak memory <= 2 GB, and a step per core (everything included) at most 0.5x a single
+knee-pendulum run's step measured in the same interpreter (issue #18).
 
 Fit: c, k1, k3 of the knee pendulum (release angle fixed) to a synthetic 8 s trace at 100 Hz with
 0.5 deg noise; the same with the release angle; and the default fit, ``auto``: all five model
@@ -29,7 +30,9 @@ import tempfile
 import time
 
 SWEEP_RUNS = 100_000
-SWEEP_TARGET_S = 60.0
+SWEEP_TARGET_S = 30.0
+#: the sweep's cost of a step per core (metrics and Parquet included) / a single run's step
+PER_CORE_TARGET = 0.5
 MEMORY_TARGET_MB = 2048.0
 FIT_TARGET_S = 10.0
 DURATION_S = 5.0
@@ -48,10 +51,16 @@ def population_spec(runs: int) -> dict:
 
 def sweep_child(runs: int, out: str) -> dict:
     """In a fresh interpreter: warm the kernel, run the sweep, report time and peak memory."""
+    import limbsim
     from limbsim.sim.batch import Batch
     from limbsim.sweep import read_sweep, run_sweep
 
     Batch.from_scenario("knee-pendulum").run(64, duration=0.05, keep="every")  # lanes too
+    single = limbsim.load_scenario("knee-pendulum", [f"simulation.duration_s={DURATION_S}",
+                                                     f"simulation.dt_s={DT_S}"])
+    limbsim.run(single)
+    single_ns = min(limbsim.run(single).stats["wall_time_s"] for _ in range(5)) / (
+        DURATION_S / DT_S) * 1e9
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     start = time.perf_counter()
     report = run_sweep(population_spec(runs), out)
@@ -62,6 +71,8 @@ def sweep_child(runs: int, out: str) -> dict:
     steps = runs * int(round(DURATION_S / DT_S))
     return {"runs": runs, "wall_s": wall, "runs_per_s": runs / wall,
             "ns_per_step_per_core": wall * cores / steps * 1e9, "cores": cores,
+            "single_run_ns_per_step": single_ns,
+            "per_core_over_single": wall * cores / steps * 1e9 / single_ns,
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
             "rss_after_warmup_mb": rss_before, "rows": rows.num_rows,
             "statuses": sorted(statuses), "chunks": report.n_chunks}
@@ -120,14 +131,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-fit", action="store_true")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
-    results: dict = {}
+    from limbsim._jit import target_isa
+
+    isa = target_isa()
+    results: dict = {"isa": isa}
     if not args.no_sweep:
         s = results["sweep"] = bench_sweep(args.runs)
         if not args.json:
             print(f"sweep: {s['runs']:,} knee-pendulum runs of {DURATION_S:g} s (dt {DT_S:g} s) "
                   f"in {s['wall_s']:.1f} s on {s['cores']} cores ({s['runs_per_s']:,.0f} runs/s, "
                   f"{s['ns_per_step_per_core']:.0f} ns per step per core, all included); target "
-                  f"{s['target_s']:.0f} s: {'met' if s['wall_s'] <= s['target_s'] else 'MISSED'}")
+                  f"{s['target_s']:.0f} s: {'met' if s['wall_s'] <= s['target_s'] else 'MISSED'}"
+                  f" ({isa})")
+            ratio = s["per_core_over_single"]
+            print(f"sweep: a step per core {ratio:.2f}x a single run's step "
+                  f"({s['single_run_ns_per_step']:.0f} ns); target {PER_CORE_TARGET:g}x: "
+                  f"{'met' if ratio <= PER_CORE_TARGET else 'MISSED'} ({isa})")
             print(f"sweep: peak resident memory {s['peak_rss_mb']:.0f} MB (after the kernel "
                   f"warm-up {s['rss_after_warmup_mb']:.0f} MB); target {MEMORY_TARGET_MB:.0f} MB: "
                   f"{'met' if s['peak_rss_mb'] <= MEMORY_TARGET_MB else 'MISSED'}; rows "
@@ -140,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"fit {label} to an 8 s trace ({f['samples']} samples): {r['wall_s']:.2f} s "
                       f"({r['batch_calls']} batch calls, {r['simulated_variants']} simulated "
                       f"variants), RMS residual {r['rms_residual_deg']:.3f} deg; target "
-                      f"{FIT_TARGET_S:.0f} s: {'met' if r['wall_s'] <= FIT_TARGET_S else 'MISSED'}")
+                      f"{FIT_TARGET_S:.0f} s: {'met' if r['wall_s'] <= FIT_TARGET_S else 'MISSED'}"
+                      f" ({isa})")
     if args.json:
         print(json.dumps(results, indent=2))
     return 0

@@ -78,6 +78,35 @@ _import_arraymath_without_blas_probe()
 if not os.environ.get("NUMBA_CACHE_DIR"):
     setattr(numba.config, "CACHE_DIR", str(_cache_dir()))  # noqa: B010 (not in numba's stubs)
 
+#: CPU names (LLVM's) by the widest vector ISA they have, for a NUMBA_CPU_NAME given without
+#: its features (``NUMBA_CPU_NAME=haswell NUMBA_CPU_FEATURES=`` compiles for AVX2 on any x86-64).
+_AVX512_CPUS = ("skylake-avx512", "cascadelake", "cooperlake", "cannonlake", "icelake-client",
+                "icelake-server", "tigerlake", "sapphirerapids", "graniterapids", "znver4",
+                "znver5", "x86-64-v4")
+_AVX2_CPUS = ("haswell", "broadwell", "skylake", "alderlake", "raptorlake", "znver1", "znver2",
+              "znver3", "x86-64-v3")
+
+
+def target_isa() -> str:
+    """The widest vector instruction set the kernels are compiled for: ``AVX-512``, ``AVX2``,
+    ``NEON`` or ``scalar/SSE``, from numba's target (the host, or ``NUMBA_CPU_NAME`` and
+    ``NUMBA_CPU_FEATURES``). The batch lanes hold 8, 4 and 2 doubles per vector on them."""
+    name = getattr(numba.config, "CPU_NAME", None) or llvm.get_host_cpu_name()
+    features = getattr(numba.config, "CPU_FEATURES", None)
+    if features is None:
+        features = llvm.get_host_cpu_features().flatten()
+    if features == "":  # the CPU name's own features
+        if name in _AVX512_CPUS:
+            return "AVX-512"
+        return "AVX2" if name in _AVX2_CPUS else f"{name} (features unknown)"
+    flags = set(features.split(","))
+    if "+avx512f" in flags:
+        return "AVX-512"
+    if "+avx2" in flags:
+        return "AVX2"
+    return "NEON" if "+neon" in flags else "scalar/SSE"
+
+
 _njit: Any = numba.njit  # numba's stubs do not list the private _nrt option
 
 

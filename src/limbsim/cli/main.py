@@ -469,6 +469,41 @@ def _run_sweep(args: argparse.Namespace) -> int:
     return cli_run(args)
 
 
+def _add_warmup_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenarios", nargs="*", metavar="SCENARIO",
+                   help="built-in scenario names or TOML files (default: every built-in)")
+    p.add_argument("--batch", action="store_true",
+                   help="also compile the batch kernels (sweeps and fits)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
+                   help="processes compiling at once (default: the number of cores)")
+
+
+def _run_warmup(args: argparse.Namespace) -> int:
+    """``limbsim warmup``: compile the kernels of scenarios ahead of their first run."""
+    import time
+
+    from limbsim.model.scenario import builtin_scenarios
+    from limbsim.physics.codegen import cache_root
+    from limbsim.sim.warmup import Warmed, warm
+
+    if args.jobs < 1:
+        raise InputError("--jobs", args.jobs, "a whole number >= 1")
+    names = args.scenarios or list(builtin_scenarios())
+    print(f"{PROG} warmup: {len(names)} scenarios on {args.jobs} processes, into {cache_root()}",
+          file=sys.stderr, flush=True)
+    start = time.perf_counter()
+
+    def report(w: Warmed) -> None:
+        what = "compiled" if w.compiled else "already cached"
+        others = f" (also {', '.join(w.scenarios[1:])})" if len(w.scenarios) > 1 else ""
+        print(f"  {w.scenario}{others}: {what}, {w.seconds:.1f} s", file=sys.stderr, flush=True)
+
+    done = warm(names, batch=args.batch, jobs=args.jobs, report=report)
+    print(f"{PROG} warmup: {len(done)} models ready in {time.perf_counter() - start:.1f} s",
+          file=sys.stderr)
+    return 0
+
+
 # --------------------------------------------------------------------------------------------
 # Registry and entry point
 # --------------------------------------------------------------------------------------------
@@ -559,6 +594,16 @@ COMMANDS: tuple[Command, ...] = (
         run=_run_fit,
     ),
     Command(
+        name="warmup",
+        help="compile the kernels of scenarios ahead of their first run (make setup does)",
+        description=("Each model structure's compiled kernels are built on its first run on a "
+                     "machine (several seconds) and cached. Warm them up ahead: every built-in "
+                     "scenario (or those named), one per structure, JOBS at once; --batch adds "
+                     "the batch kernels of sweeps and fits."),
+        add_arguments=_add_warmup_arguments,
+        run=_run_warmup,
+    ),
+    Command(
         name="sweep",
         help="run a grid or a random population of a scenario; metrics to Parquet",
         description=("Run every combination of a grid and/or random draws over any scenario "
@@ -580,6 +625,8 @@ def build_parser() -> argparse.ArgumentParser:
         "Subject-specific human limb models (arm, leg, seated knee) from body mass and height. "
         "SI units inside; angles in degrees only where an option's name says so."))
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no notices on stderr (compiling, progress); errors still show")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for cmd in COMMANDS:
@@ -603,6 +650,22 @@ def _message(exc: InputError, command: str | None = None) -> str:
     return str(InputError(option, exc.value, exc.allowed, exc.hint))
 
 
+def _show_notices(show: bool) -> None:
+    """limbsim's INFO log lines (a first run's "compiling ...") on stderr as ``limbsim: ...``."""
+    import logging
+
+    class Stderr(logging.Handler):
+        """Writes to the sys.stderr of the moment (a test or a caller may have replaced it)."""
+
+        def emit(self, record: logging.LogRecord) -> None:
+            print(f"{PROG}: {record.getMessage()}", file=sys.stderr, flush=True)
+
+    log = logging.getLogger(PROG)
+    if not any(type(h).__name__ == "Stderr" for h in log.handlers):
+        log.addHandler(Stderr())
+    log.setLevel(logging.INFO if show else logging.WARNING)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``limbsim`` command with ``argv`` (default ``sys.argv[1:]``); return the exit code.
 
@@ -620,6 +683,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except SystemExit as exc:  # --help and --version print and exit(0)
         return exc.code if isinstance(exc.code, int) else 0
+    _show_notices(not args.quiet)
     try:
         code: int = args._run(args)
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush

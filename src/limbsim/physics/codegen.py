@@ -21,6 +21,7 @@ afresh.
 from __future__ import annotations
 
 import importlib.util
+import logging
 import os
 import sys
 import tempfile
@@ -46,6 +47,9 @@ STEPS = {"rk4": ("step_rk4", "step_rk4_lanes"),
 #: The copy whose method-independent functions (signals, torques, the adaptive solvers' rhs)
 #: every caller uses.
 DEFAULT_METHOD = "rk4"
+
+#: The logger of the compile notices (the command line shows its INFO lines on stderr).
+log = logging.getLogger("limbsim")
 
 _loaded: dict[tuple[Structure, str], ModuleType] = {}
 #: Copies this process wrote: new on this machine (or its cache), so nothing of them is cached.
@@ -81,11 +85,43 @@ def kernels(structure: Structure, method: str = DEFAULT_METHOD) -> ModuleType:
         return mod if mod is not None else _load(structure, method)
 
 
+def _module_name(structure: Structure, method: str) -> str:
+    return f"limbsim_kernels_{structure.key()}-{method}"
+
+
+def cache_root() -> Path:
+    """numba's disk cache directory (per digest of the kernel sources, :mod:`limbsim._jit`)."""
+    return Path(getattr(numba.config, "CACHE_DIR"))  # noqa: B009 (not in numba's stubs)
+
+
+def cached(structure: Structure, method: str, function: str) -> bool:
+    """Whether numba's disk cache holds ``function`` of the kernels of ``structure`` integrated
+    by ``method`` (its index file, in the cache's folder for ``compiled/``)."""
+    name = _module_name(structure, method)
+    return any(cache_root().glob(f"compiled_*/{name}.{function}-*.nbi"))
+
+
+@contextmanager
+def compile_notice(structure: Structure, method: str, function: str) -> Iterator[None]:
+    """Around the first call of ``function`` of these kernels in a process: if numba's cache
+    holds no compiled code of it, log (INFO, logger ``limbsim``) that it compiles, and after the
+    body how long that took, so that a first run does not keep anyone waiting in silence."""
+    if cached(structure, method, function):
+        yield
+        return
+    log.info("compiling the kernels of this model (%s, %s; the first run on this machine "
+             "only) ...", structure.key(), method)
+    start = time.perf_counter()
+    yield
+    log.info("compiled in %.1f s; later runs load them from %s", time.perf_counter() - start,
+             cache_root())
+
+
 def _load(structure: Structure, method: str) -> ModuleType:
     """Generate, write (if it changed) and import the kernels module of ``structure``."""
     source = module_source(structure, method)
-    name = f"limbsim_kernels_{structure.key()}-{method}"
-    directory = Path(getattr(numba.config, "CACHE_DIR")) / "compiled"  # noqa: B009 (not in stubs)
+    name = _module_name(structure, method)
+    directory = cache_root() / "compiled"
     path = directory / f"{name}.py"
     if not path.exists() or path.read_text() != source:
         # written atomically: a parallel process sees the old file or the whole new one

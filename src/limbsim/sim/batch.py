@@ -28,6 +28,7 @@ What is kept (``keep``): ``"final"`` (the last state of every variant), ``"every
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from collections.abc import Mapping, Sequence
@@ -241,10 +242,14 @@ class Batch:
         try:
             for lo in range(0, N, CHUNK):
                 hi = min(N, lo + CHUNK)
-                run_chunk(self.km, sm[lo:hi], sh[lo:hi], X0[lo:hi], J[lo:hi], MU[lo:hi],
-                          ST[lo:hi], 0.0, dt, nsteps, every,
-                          solvers.ENERGY_GROWTH_TOL if energy_check else 0.0, states[lo:hi],
-                          status[lo:hi], steps[lo:hi])
+                # the first chunk compiles the kernel, or loads it from the cache
+                first = (codegen.compile_notice(structure, solver, run_chunk.py_func.__name__)
+                         if lo == 0 and not run_chunk.signatures else contextlib.nullcontext())
+                with first:
+                    run_chunk(self.km, sm[lo:hi], sh[lo:hi], X0[lo:hi], J[lo:hi], MU[lo:hi],
+                              ST[lo:hi], 0.0, dt, nsteps, every,
+                              solvers.ENERGY_GROWTH_TOL if energy_check else 0.0, states[lo:hi],
+                              status[lo:hi], steps[lo:hi])
         finally:
             numba.set_num_threads(old)
         wall = time.perf_counter() - start

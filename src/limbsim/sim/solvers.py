@@ -113,8 +113,9 @@ def integrate(km: KernelModel, x0: np.ndarray, *, solver: str = "rk4", dt: float
         # single run need not compile it)
         hist = np.zeros(codegen.kernels_for(km, solver).history_shape.py_func(km, dt))
         if not kernel.signatures:  # compile it, or load it from the cache, outside the timing
-            kernel(km, np.array(x0, dtype=float), t0, dt, 0, save_every, 0.0, 0, tol, out, stages,
-                   hist)
+            with codegen.compile_notice(Structure.of(km), solver, "integrate_fixed"):
+                kernel(km, np.array(x0, dtype=float), t0, dt, 0, save_every, 0.0, 0, tol, out,
+                       stages, hist)
         start = time.perf_counter()
         status, nsaved, k, settle_start = kernel(
             km, np.array(x0, dtype=float), t0, dt, nsteps, save_every, settle_velocity or 0.0,
