@@ -9,12 +9,16 @@ right-hand side specialized for its model, and a copy compiles only the method i
 kernel takes the model as a :class:`limbsim.physics.model.KernelModel` ``km``. Get a
 compiled copy with :func:`limbsim.physics.codegen.kernels`; this file is never imported as a
 module. Single runs and batches call the same ``integrate_fixed``.
+
+The batch kernels (``run_chunk``, ``run_chunk_lanes``, ``signals_chunk``) are serial loops over
+their variants that release the GIL: :mod:`limbsim.sim.batch` runs slices of a chunk on threads
+of its own. numba's ``parallel=True`` would do the same with a parfor, and took a third more
+compile time for ``run_chunk`` and twice as much for ``run_chunk_lanes``.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from limbsim._jit import kernel, njit
 from limbsim.physics import delay, dynamics, elementary  # noqa: F401 (used by the generated code)
@@ -190,21 +194,23 @@ def run_variant(kmv, x, t0, dt, nsteps, save_every, energy_tol, out_v,
     after the last saved one repeat the last state (a run that stopped early). Returns
     (status, steps taken)."""
     hist = np.zeros(history_shape(kmv, dt))  # type: ignore[name-defined]  # noqa: F821
-    st, nsaved, k, _ = integrate_fixed(kmv, x, t0, dt, nsteps, save_every, 0.0, 0,
+    # no settling; np.int64(0), not the literal 0, which numba would compile a second
+    # integrate_fixed for (the single run's takes an int64)
+    st, nsaved, k, _ = integrate_fixed(kmv, x, t0, dt, nsteps, save_every, 0.0, np.int64(0),
                                        energy_tol, out_v, stages, hist)
     for r in range(nsaved, out_v.shape[0]):
         out_v[r, :] = out_v[nsaved - 1, :]
     return st, k
 
 
-@njit(parallel=True)
+@njit(nogil=True)
 def run_chunk(km, scale_m, scale_h, X0, J, MU, ST, t0, dt, nsteps, save_every,
               energy_frac, out, status, steps):  # type: ignore[no-untyped-def]
-    """Integrate every variant of a batch chunk with :func:`integrate_fixed`, in parallel over
-    variants; variant v scales the chain by its subject factors (mass, height) and has its own
-    joint, muscle and stimulation tables (see :mod:`limbsim.sim.batch`)."""
+    """Integrate every variant of a batch chunk with :func:`integrate_fixed`; variant v scales
+    the chain by its subject factors (mass, height) and has its own joint, muscle and
+    stimulation tables (see :mod:`limbsim.sim.batch`)."""
     nx = X0.shape[1]
-    for v in prange(X0.shape[0]):
+    for v in range(X0.shape[0]):
         fa = scale_m[v] * scale_h[v] * scale_h[v]
         fg = scale_m[v] * scale_h[v]
         kmv = variant_model(km, km.A * fa, km.B * fa, km.Gs * fg, km.Gk * fg, J[v], MU[v], ST[v])
@@ -214,11 +220,11 @@ def run_chunk(km, scale_m, scale_h, X0, J, MU, ST, t0, dt, nsteps, save_every,
                                           np.empty((6, nx)))
 
 
-@njit(parallel=True)
+@njit(nogil=True)
 def signals_chunk(km, fa, fg, J, t, states, out):  # type: ignore[no-untyped-def]
     """The signals of saved batch states (G, S, state) into ``out`` (G, S, signals), by
-    :func:`joint_signals`, in parallel over variants scaled as in :func:`run_chunk`."""
-    for v in prange(states.shape[0]):
+    :func:`joint_signals`, the variants scaled as in :func:`run_chunk`."""
+    for v in range(states.shape[0]):
         kmv = variant_model(km, km.A * fa[v], km.B * fa[v], km.Gs * fg[v], km.Gk * fg[v], J[v],
                             km.muscles, km.stimulation)
         joint_signals(kmv, t, states[v], out[v])
@@ -267,7 +273,7 @@ def step_semi_implicit_euler_lanes(t, t_next, X, dt, lk, K, XT, XN, pivots):  # 
         XN[r] = X[r] + dt * K[r]
 
 
-@njit(parallel=True)
+@njit(nogil=True)
 def run_chunk_lanes(km, scale_m, scale_h, X0, J, MU, ST, t0, dt, nsteps, save_every,
                     energy_frac, out, status, steps):  # type: ignore[no-untyped-def]
     """:func:`run_chunk` with the variants in blocks of :data:`limbsim.physics.model.LANES`, each block
@@ -285,7 +291,7 @@ def run_chunk_lanes(km, scale_m, scale_h, X0, J, MU, ST, t0, dt, nsteps, save_ev
     nj = J.shape[2]
     W = LANES
     A0, B0, Gs0, Gk0 = km.A, km.B, km.Gs, km.Gk
-    for block in prange((N + W - 1) // W):
+    for block in range((N + W - 1) // W):
         lo = block * W
         L = min(N, lo + W) - lo
         # per lane as the scalar kernels take them (energy account, reruns), and flat with the

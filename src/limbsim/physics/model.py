@@ -142,8 +142,14 @@ def kernel_model(A: np.ndarray, B: np.ndarray, Gs: np.ndarray, Gk: np.ndarray,
         ts[k, :len(t)], ts[k, len(t):] = t, t[-1]
         ss[k, :len(s)], ss[k, len(s):] = s, s[-1]
     c = np.ascontiguousarray
-    return KernelModel(c(A, dtype=float), c(B, dtype=float), c(Gs, dtype=float),
-                       c(Gk, dtype=float), c(sigma, dtype=float), float(base),
+
+    def own(a: np.ndarray) -> np.ndarray:  # a writable copy, as a batch variant's scaled ones
+        return np.array(a, dtype=float, order="C")
+
+    # the chain constants writable like a batch variant's (``km.A * fa``): numba compiles per
+    # array type, so a single run and a batch then share integrate_fixed and every function
+    # under it instead of compiling each twice
+    return KernelModel(own(A), own(B), own(Gs), own(Gk), c(sigma, dtype=float), float(base),
                        c(joint_rows(n) if joints is None else joints, dtype=float),
                        c(model_row() if model is None else model, dtype=float),
                        c(mu, dtype=float), c(st, dtype=float), ts, ss)

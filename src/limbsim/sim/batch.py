@@ -4,7 +4,8 @@ A :class:`Batch` is built from a base scenario (or chain and force parameters). 
 change the subject (body mass and height), the initial state, any parameter of any joint term
 (passive, PD, tone, ...) and the first muscle's parameters. Each variant is integrated by
 :func:`limbsim.physics.kernels.integrate_fixed` itself (one kernel family, no second implementation), in
-parallel over variants with ``numba.prange``, in chunks so that memory stays bounded whatever N.
+on every core (slices of variants on threads: the kernels release the GIL), in chunks so that
+memory stays bounded whatever N.
 The kernels are compiled for the union of the variants' terms (:class:`limbsim.physics.model.Structure`):
 a variant without a term the others have adds an exact zero. Where the structure allows
 (no muscle: ``Structure.lanes``) and there are at least
@@ -31,11 +32,11 @@ from __future__ import annotations
 import contextlib
 import os
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 
 from limbsim.model.chain import Chain
@@ -68,9 +69,11 @@ def batch_torques(km: KernelModel, t: np.ndarray, states: np.ndarray, fa: np.nda
     structure = Structure.of(km, J)
     spec = generator.signal_columns(structure)
     out = np.empty((states.shape[0], states.shape[1], len(spec)))
-    codegen.kernels(structure).signals_chunk(
-        km, np.ascontiguousarray(fa, dtype=float), np.ascontiguousarray(fg, dtype=float), J,
-        np.ascontiguousarray(t), np.ascontiguousarray(states), out)
+    signals_chunk = codegen.kernels(structure).signals_chunk
+    fa, fg = np.ascontiguousarray(fa, dtype=float), np.ascontiguousarray(fg, dtype=float)
+    t, states = np.ascontiguousarray(t), np.ascontiguousarray(states)
+    on_threads(lambda a, b: signals_chunk(km, fa[a:b], fg[a:b], J[a:b], t, states[a:b], out[a:b]),
+               0, states.shape[0], os.cpu_count() or 1)
     n = km.Gs.shape[0]
     torques: dict[str, np.ndarray] = {}
     for i, c in enumerate(spec):
@@ -235,29 +238,45 @@ class Batch:
         lanes = structure.lanes and N >= LANES
         run_chunk = compiled.run_chunk_lanes if lanes else compiled.run_chunk
         threads = workers or os.cpu_count() or 1
-        old = numba.get_num_threads()
-        max_threads = int(getattr(numba.config, "NUMBA_NUM_THREADS"))  # noqa: B009 (not in stubs)
-        numba.set_num_threads(min(threads, max_threads))
+        energy_frac = solvers.ENERGY_GROWTH_TOL if energy_check else 0.0
+
+        def advance(lo: int, hi: int) -> None:
+            run_chunk(self.km, sm[lo:hi], sh[lo:hi], X0[lo:hi], J[lo:hi], MU[lo:hi], ST[lo:hi],
+                      0.0, dt, nsteps, every, energy_frac, states[lo:hi], status[lo:hi],
+                      steps[lo:hi])
+
         start = time.perf_counter()
-        try:
-            for lo in range(0, N, CHUNK):
-                hi = min(N, lo + CHUNK)
-                # the first chunk compiles the kernel, or loads it from the cache
-                first = (codegen.compile_notice(structure, solver, run_chunk.py_func.__name__)
-                         if lo == 0 and not run_chunk.signatures else contextlib.nullcontext())
-                with first:
-                    run_chunk(self.km, sm[lo:hi], sh[lo:hi], X0[lo:hi], J[lo:hi], MU[lo:hi],
-                              ST[lo:hi], 0.0, dt, nsteps, every,
-                              solvers.ENERGY_GROWTH_TOL if energy_check else 0.0, states[lo:hi],
-                              status[lo:hi], steps[lo:hi])
-        finally:
-            numba.set_num_threads(old)
+        for lo in range(0, N, CHUNK):
+            hi = min(N, lo + CHUNK)
+            # the first chunk compiles the kernel, or loads it from the cache
+            first = (codegen.compile_notice(structure, solver, run_chunk.py_func.__name__)
+                     if lo == 0 and not run_chunk.signatures else contextlib.nullcontext())
+            with first:
+                on_threads(advance, lo, hi, threads, LANES if lanes else 1)
         wall = time.perf_counter() - start
         t_steps = np.minimum(np.arange(nsave) * every, nsteps)
         names = np.array([_STATUS[int(s)] for s in status])
         return BatchResult(t=t_steps * dt, states=states, status=names, steps=steps,
                            joints=chain.joints, sigma=np.asarray(chain.sigma),
                            base_rad=float(chain.base_rad), wall_time_s=wall, layout=layout)
+
+
+def on_threads(call: Callable[[int, int], None], lo: int, hi: int, threads: int,
+               align: int = 1) -> None:
+    """``call(a, b)`` on ``threads`` threads for slices [a, b) that cover [lo, hi) in near-equal
+    parts, their bounds ``align`` apart (whole blocks of lanes). The batch kernels release the
+    GIL, so the slices run on as many cores."""
+    blocks = -(-(hi - lo) // align)
+    parts = max(1, min(threads, blocks))
+    edges = [min(hi, lo + (blocks * k // parts) * align) for k in range(parts + 1)]
+    pieces = [(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+    if len(pieces) <= 1:
+        for a, b in pieces:
+            call(a, b)
+        return
+    with ThreadPoolExecutor(len(pieces)) as pool:
+        for future in [pool.submit(call, a, b) for a, b in pieces]:
+            future.result()
 
 
 def _per_variant(value: Any, n: int, default: float) -> np.ndarray:
