@@ -24,7 +24,7 @@ from limbsim._jit import kernel, njit
 from limbsim.physics import delay, dynamics, elementary  # noqa: F401 (used by the generated code)
 from limbsim.physics.methods import ENERGY_CHECK_EVERY, RK4_A, RK4_B
 from limbsim.physics.model import LANES, KernelModel, LaneModel
-from limbsim.physics.status import ENERGY_GROWTH, NONFINITE, OK, SETTLED, SINGULAR
+from limbsim.physics.status import ENERGY_GROWTH, NONFINITE, OK, RERUN, SETTLED, SINGULAR
 
 
 @kernel()
@@ -282,10 +282,11 @@ def run_chunk_lanes(km, scale_m, scale_h, X0, J, MU, ST, t0, dt, nsteps, save_ev
     Every lane does what :func:`integrate_fixed` does for its variant, operation for operation
     (a last, partial block is padded with copies of its first variant), the energy account by
     the vectorized ``energy_balance_lanes`` (a per-lane scalar check cost as much as the steps
-    between two checks). A lane that stops early
-    (a pivot, a non-finite state, the energy account) is taken out of the block and its variant
-    run again by :func:`integrate_fixed` itself, so that its status, steps and saved states are
-    exactly the single run's."""
+    between two checks). A lane that stops early (a pivot, a non-finite state, the energy
+    account) is taken out of the block and its status set to RERUN: the caller runs its variant
+    again by :func:`run_chunk` (:func:`integrate_fixed` itself), so that its status, steps and
+    saved states are exactly the single run's. Not calling it here keeps the single-run kernel
+    out of this function's compiled code (numba compiles every caller with all it calls)."""
     N, nx = X0.shape
     n = km.Gs.shape[0]
     nj = J.shape[2]
@@ -359,20 +360,12 @@ def run_chunk_lanes(km, scale_m, scale_h, X0, J, MU, ST, t0, dt, nsteps, save_ev
                 energy_balance_lanes(X, lk, energy)  # type: ignore[name-defined]  # noqa: F821
                 for l in range(W):
                     alive[l] &= not energy[l] - e0[l] > tol[l]
-        stages = np.empty((6, nx))
         for l in range(L):
             v = lo + l
-            if alive[l]:
-                if to_save != save_every:  # the last state, if it fell between saved steps
-                    for i in range(nx):
-                        out[v, nsaved, i] = X[i * W + l]
-                status[v] = OK
-                steps[v] = k
-                continue
-            kmv = variant_model(km, AE[l], BE[l], GsE[l], GkE[l], J[v], MU[v], ST[v])
-            x[:] = X0[v]
-            status[v], steps[v] = run_variant(kmv, x, t0, dt, nsteps, save_every, tol[l],
-                                              out[v], stages)
+            status[v], steps[v] = (OK, k) if alive[l] else (RERUN, 0)
+            if alive[l] and to_save != save_every:  # the last state, if between saved steps
+                for i in range(nx):
+                    out[v, nsaved, i] = X[i * W + l]
 
 
 # <generated>

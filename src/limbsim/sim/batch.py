@@ -49,6 +49,7 @@ from limbsim.physics.model import (
     check_run,
     joint_column,
 )
+from limbsim.physics.status import RERUN
 from limbsim.sim import solvers
 from limbsim.sim.simulation import _STATUS, kernel_model, muscle_list, state_layout
 
@@ -244,6 +245,17 @@ class Batch:
             run_chunk(self.km, sm[lo:hi], sh[lo:hi], X0[lo:hi], J[lo:hi], MU[lo:hi], ST[lo:hi],
                       0.0, dt, nsteps, every, energy_frac, states[lo:hi], status[lo:hi],
                       steps[lo:hi])
+            again = lo + np.flatnonzero(status[lo:hi] == RERUN)  # lanes that stopped early
+            if again.size:  # their variants by the single-run kernel: exactly a single run
+                single = compiled.run_chunk
+                first = (codegen.compile_notice(structure, solver, "run_chunk")
+                         if not single.signatures else contextlib.nullcontext())
+                out = np.empty((again.size,) + states.shape[1:])
+                code, taken = np.empty(again.size, np.int64), np.empty(again.size, np.int64)
+                with first:
+                    single(self.km, sm[again], sh[again], X0[again], J[again], MU[again],
+                           ST[again], 0.0, dt, nsteps, every, energy_frac, out, code, taken)
+                states[again], status[again], steps[again] = out, code, taken
 
         start = time.perf_counter()
         for lo in range(0, N, CHUNK):
