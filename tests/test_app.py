@@ -686,7 +686,9 @@ def test_soak_every_answer_within_its_budget_and_a_clean_first_ctrl_c() -> None:
     valid.append(scenario("arm-active-1", duration_s=1.0))
     short = adaptive_long()
     short["simulation"]["duration_s"] = 0.2
-    for body in (short, valid[-1]):  # load (or, on a cold JIT cache, compile) their kernels
+    # load (or, on a cold JIT cache, compile) the kernels of every kind of run: a compile within
+    # the soak would hold a turn for seconds
+    for body in (short, valid[0], valid[-1]):
         assert httpx.post(f"{url}/api/simulate", json=body, timeout=120.0).status_code == 200
     json_headers = {"Content-Type": "application/json"}
     kinds = {  # kind: (method, body kwargs, the statuses it may get)

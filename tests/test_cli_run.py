@@ -26,10 +26,10 @@ def test_run_writes_the_contract_columns_and_summary(tmp_path, capsys):
 
 def test_diverged_run_is_written_and_exits_1(tmp_path, capsys):
     out = tmp_path / "div"
-    code = main(["run", "arm-passive-normal", "--out", str(out), "--no-figures",
+    code = main(["-q", "run", "arm-passive-normal", "--out", str(out), "--no-figures",
                  "--set", "simulation.dt_s=0.3", "--set", "simulation.duration_s=60"])
     assert code == 1
-    err = capsys.readouterr().err.strip().splitlines()
+    err = capsys.readouterr().err.strip().splitlines()  # -q: no compile notice, the error only
     assert len(err) == 1 and "diverged" in err[0] and "after t =" in err[0]
     assert json.loads((out / "summary.json").read_text())["status"] == "diverged"
     assert (out / "trajectory.csv").stat().st_size > 0
@@ -39,7 +39,7 @@ def test_a_reader_that_leaves_early_loses_nothing_and_gets_no_error(tmp_path):
     """`limbsim run ... | head`: the outputs are written, and a closed stdout is no
     'Broken pipe' error (here the reader leaves before the first line: deterministic)."""
     out = tmp_path / "piped"
-    run = subprocess.Popen([sys.executable, "-m", "limbsim", "run", "knee-pendulum",
+    run = subprocess.Popen([sys.executable, "-m", "limbsim", "-q", "run", "knee-pendulum",
                             "--no-figures", "--out", str(out)], stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE)
     assert run.stdout is not None and run.stderr is not None

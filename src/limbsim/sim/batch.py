@@ -3,16 +3,16 @@
 A :class:`Batch` is built from a base scenario (or chain and force parameters). Each variant may
 change the subject (body mass and height), the initial state, any parameter of any joint term
 (passive, PD, tone, ...) and the first muscle's parameters. Each variant is integrated by
-:func:`limbsim.physics.kernels.integrate_fixed` itself (one kernel family, no second implementation), in
-on every core (slices of variants on threads: the kernels release the GIL), in chunks so that
-memory stays bounded whatever N.
-The kernels are compiled for the union of the variants' terms (:class:`limbsim.physics.model.Structure`):
-a variant without a term the others have adds an exact zero. Where the structure allows
-(no muscle: ``Structure.lanes``) and there are at least
-:data:`limbsim.physics.model.LANES` variants, they run in blocks of
-:data:`limbsim.physics.model.LANES` through a right-hand side vectorized across them (AVX-512 here, 5x
-the throughput of one variant at a time); they agree with single runs to a few ulp (LLVM fuses
-multiply-adds differently in vector code), and a variant that stops early is rerun by the
+:func:`limbsim.physics.kernels.integrate_fixed` itself (one kernel family, no second
+implementation), on every core (slices of variants on threads: the kernels release the GIL), in
+chunks so that memory stays bounded whatever N. The kernels are compiled for the union of the
+variants' terms (:class:`limbsim.physics.model.Structure`): a variant without a term the others
+have adds an exact zero. Where the structure allows (no muscle: ``Structure.lanes``) and there
+are at least :data:`limbsim.physics.model.LANES` variants, they run in blocks of
+:data:`limbsim.physics.model.LANES` through a right-hand side vectorized across them (4 doubles a
+vector on AVX2, 8 on AVX-512: a knee-pendulum step costs about a quarter of a single run's per
+core on either); they agree with single runs to a few ulp (LLVM fuses multiply-adds differently
+in vector code), and a variant that stops early is rerun by the
 single-run kernel, so its status and states are exactly a single run's.
 
 Subject scaling. Every anthropometric table of limbsim is linear in body mass (segment masses)
