@@ -639,10 +639,15 @@ def test_an_adaptive_run_past_its_time_budget_is_stopped_and_named() -> None:
     """Radau over 19,999 s of an undamped knee passes the step and sample budgets; its wall
     time is bounded instead: the answer comes within the budget plus 2 s, names the integrator,
     and the server answers health at once after. (A short run of the same model first loads or
-    compiles its kernels, which a cold JIT cache would otherwise count in the timing.)"""
+    compiles its kernels, outside the app: on a cold JIT cache compiling takes longer than the
+    budget.)"""
+    from limbsim.model.scenario import scenario_from_dict
+    from limbsim.sim.simulation import run
+
+    short = adaptive_long()
+    short["simulation"]["duration_s"] = 0.2
+    assert run(scenario_from_dict(short)).ok
     with TestClient(create_app(time_budget_s=1.0)) as budgeted:
-        short = adaptive_long()
-        short["simulation"]["duration_s"] = 0.2
         assert budgeted.post("/api/simulate", json=short).status_code == 200
         start = time.perf_counter()
         detail = error(budgeted.post("/api/simulate", json=adaptive_long()))
@@ -686,8 +691,18 @@ def test_soak_every_answer_within_its_budget_and_a_clean_first_ctrl_c() -> None:
     valid.append(scenario("arm-active-1", duration_s=1.0))
     short = adaptive_long()
     short["simulation"]["duration_s"] = 0.2
-    # load (or, on a cold JIT cache, compile) the kernels of every kind of run: a compile within
-    # the soak would hold a turn for seconds
+    # on a cold JIT cache, compile the kernels of every kind of run outside the server's 2 s
+    # budget (into the cache it shares), and let its own warm-up finish (numba compiles one
+    # function at a time: a run would wait for it); then load them in the server
+    from limbsim.model.scenario import scenario_from_dict
+    from limbsim.sim.simulation import run
+
+    for body in (short, valid[0], valid[-1]):
+        assert run(scenario_from_dict(body)).ok
+    deadline = time.monotonic() + 600.0
+    while not httpx.get(f"{url}/api/health", timeout=10.0).json()["kernels_ready"]:
+        assert time.monotonic() < deadline, "the server's warm-up did not end"
+        time.sleep(0.2)
     for body in (short, valid[0], valid[-1]):
         assert httpx.post(f"{url}/api/simulate", json=body, timeout=120.0).status_code == 200
     json_headers = {"Content-Type": "application/json"}

@@ -31,11 +31,11 @@ def test_a_first_run_says_it_compiles_and_a_warmed_up_model_compiles_nothing(
     warm = tmp_path / "warm"
     report = _limbsim(["warmup", "knee-pendulum", "knee-pendulum-child", "--jobs", "1"], warm)
     # the two scenarios share one structure: warmed once, both named
-    assert "knee-pendulum (also knee-pendulum-child): compiled" in report.stderr
-    assert "1 models ready" in report.stderr
+    assert "knee-pendulum (also knee-pendulum-child): compiled" in report.stdout
+    assert "1 models ready" in report.stdout
     before = _compiled(warm)
     run = _limbsim(["run", "knee-pendulum-child", "--no-figures", "--out", str(tmp_path / "c")],
                    warm)
     assert "compil" not in run.stderr
     assert _compiled(warm) == before  # nothing was compiled by the run
-    assert "already cached" in _limbsim(["-q", "warmup", "knee-pendulum"], warm).stderr
+    assert "already cached" in _limbsim(["warmup", "knee-pendulum"], warm).stdout

@@ -490,17 +490,16 @@ def _run_warmup(args: argparse.Namespace) -> int:
         raise InputError("--jobs", args.jobs, "a whole number >= 1")
     names = args.scenarios or list(builtin_scenarios())
     print(f"{PROG} warmup: {len(names)} scenarios on {args.jobs} processes, into {cache_root()}",
-          file=sys.stderr, flush=True)
+          flush=True)
     start = time.perf_counter()
 
     def report(w: Warmed) -> None:
         what = "compiled" if w.compiled else "already cached"
         others = f" (also {', '.join(w.scenarios[1:])})" if len(w.scenarios) > 1 else ""
-        print(f"  {w.scenario}{others}: {what}, {w.seconds:.1f} s", file=sys.stderr, flush=True)
+        print(f"  {w.scenario}{others}: {what}, {w.seconds:.1f} s", flush=True)
 
     done = warm(names, batch=args.batch, jobs=args.jobs, report=report)
-    print(f"{PROG} warmup: {len(done)} models ready in {time.perf_counter() - start:.1f} s",
-          file=sys.stderr)
+    print(f"{PROG} warmup: {len(done)} models ready in {time.perf_counter() - start:.1f} s")
     return 0
 
 

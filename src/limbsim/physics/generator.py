@@ -224,17 +224,23 @@ def _emitter(st: Structure, signals: bool, lanes: bool) -> Emitter:
     return g
 
 
+def _chain(n: int, lanes: bool, array: str, *index: int) -> str:
+    """Entry ``index`` of chain constant ``array`` (A, B: n x n; Gs, Gk: n; of lane l), as the
+    generated code binds them to local names."""
+    if not lanes:
+        return f"{array}[{', '.join(map(str, index))}]"
+    dims = {"A": (n, n), "B": (n, n), "Gs": (n,), "Gk": (n,)}
+    return f"{array}[{int(np.ravel_multi_index(index, dims[array])) * LANES} + l]"
+
+
 def _body(st: Structure, signals: bool, lanes: bool) -> tuple[Emitter, list[str]]:
     """The emitter with the right-hand side's body, and its pivot conditions."""
     n = st.n
     g = _emitter(st, signals, lanes)
     b = g.line
-    dims = {"A": (n, n), "B": (n, n), "Gs": (n,), "Gk": (n,)}
 
-    def chain(array: str, *index: int) -> str:  # a chain constant (of lane l)
-        if not lanes:
-            return f"{array}[{', '.join(map(str, index))}]"
-        return f"{array}[{int(np.ravel_multi_index(index, dims[array])) * LANES} + l]"
+    def chain(array: str, *index: int) -> str:
+        return _chain(n, lanes, array, *index)
 
     b("A, B, Gs, Gk, sg, base, J = km.A, km.B, km.Gs, km.Gk, km.sigma, km.base, km.joints")
     for i in range(n):
@@ -339,21 +345,18 @@ def energy_columns_of(st: Structure) -> list[str]:
             + [name for name, _, _ in layout.energy_states()] + ["total_energy_j"])
 
 
-def _stored_energy_body(st: Structure, lanes: bool) -> tuple[Emitter, list[str]]:
+def _stored_energy_body(st: Structure, lanes: bool) -> tuple[Emitter, str]:
     """The lines that set ``kin``, ``pot`` and ``el`` (T, V, U, J) of state ``x`` (of lane l),
-    and the energy-account sum to add to them: the sums in the order of
-    :func:`limbsim.physics.dynamics.kinetic_energy` and ``potential_energy``."""
+    the sums in the order of :func:`limbsim.physics.dynamics.kinetic_energy` and
+    ``potential_energy``; and the energy-account states' sum to add to them."""
     n = st.n
     g = Emitter(st, lanes=lanes)
-    dims = {"A": (n, n), "B": (n, n), "Gs": (n,), "Gk": (n,)}
 
     def chain(array: str, *index: int) -> str:
-        if not lanes:
-            return f"km.{array}[{', '.join(map(str, index))}]"
-        return f"km.{array}[{int(np.ravel_multi_index(index, dims[array])) * LANES} + l]"
+        return _chain(n, lanes, array, *index)
 
     sincos = "sincos_bounded" if lanes else "sincos"
-    g.line("J = km.joints")
+    g.line("A, B, Gs, Gk, J = km.A, km.B, km.Gs, km.Gk, km.joints")
     for i in range(n):
         g.line(f"th{i}, w{i} = {g.x(i)}, {g.x(n + i)}")
         g.line(f"q{i} = km.sigma[{i}] * (th{i} - {'km.base' if i == 0 else f'th{i - 1}'})")
@@ -372,7 +375,7 @@ def _stored_energy_body(st: Structure, lanes: bool) -> tuple[Emitter, list[str]]
     g.line(f"el = {' + '.join(['0.0', *stored])}")
     account = "".join(f" {'+' if sign > 0 else '-'} {g.x(i)}"
                       for _, i, sign in g.layout.energy_states())
-    return g, [account]
+    return g, account
 
 
 def energy_source(st: Structure) -> str:
@@ -382,7 +385,7 @@ def energy_source(st: Structure) -> str:
     E)``: every lane's balance at once (the batch's divergence check, vectorized like
     ``rhs_lanes``)."""
     layout = StateLayout.of(st)
-    g, (account,) = _stored_energy_body(st, lanes=False)
+    g, account = _stored_energy_body(st, lanes=False)
     parts = [_function(["@njit()", "def stored_energy(km, x):  # type: ignore[no-untyped-def]"],
                        g.body + ["return kin, pot, el"]),
              _function(["@njit()", "def energy_balance(km, x):  # type: ignore[no-untyped-def]"],
@@ -398,7 +401,7 @@ def energy_source(st: Structure) -> str:
                        + [f"    o[{3 + len(layout.energy_states())}] = "
                           f"energy_balance(km, X[k])"])]
     if st.lanes:
-        g, (account,) = _stored_energy_body(st, lanes=True)
+        g, account = _stored_energy_body(st, lanes=True)
         parts.append(_function(_head("energy_balance_lanes", "X, km, E", inline=False)
                                + [f"    for l in range({LANES}):"],
                                g.body + [f"E[l] = kin + pot + el{account}"], "        "))

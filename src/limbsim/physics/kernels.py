@@ -295,7 +295,7 @@ def run_chunk_lanes(km, scale_m, scale_h, X0, J, MU, ST, t0, dt, nsteps, save_ev
     for block in range((N + W - 1) // W):
         lo = block * W
         L = min(N, lo + W) - lo
-        # per lane as the scalar kernels take them (energy account, reruns), and flat with the
+        # per lane as the scalar kernels take them (the energy tolerance), and flat with the
         # lane last for the vector loads of rhs_lanes
         AE, BE = np.empty((W, n, n)), np.empty((W, n, n))
         GsE, GkE = np.empty((W, n)), np.empty((W, n))
