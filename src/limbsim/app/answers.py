@@ -92,8 +92,8 @@ def _leg_drawing(sc: Scenario, chain: Chain) -> dict[str, Any]:
 
 def simulate_payload(data: Any, max_samples: int = DEFAULT_MAX_SAMPLES,
                      encoding: Encoding = "base64", turn: Turn | None = None) -> dict[str, Any]:
-    """Validate ``data``, run it within ``turn`` (see :func:`run_within_budget`), and build the
-    ``/api/simulate`` answer (a JSON-able dict).
+    """Validate ``data`` (unless it is a validated Scenario), run it within ``turn`` (see
+    :func:`run_within_budget`), and build the ``/api/simulate`` answer (a JSON-able dict).
 
     Raises
     ------
@@ -101,10 +101,11 @@ def simulate_payload(data: Any, max_samples: int = DEFAULT_MAX_SAMPLES,
         An invalid scenario or one over the budgets.
     """
     from limbsim.io.outputs import analyse
+    from limbsim.model.scenario import Scenario
     from limbsim.physics.terms import ENERGY, MOMENTS
 
     t0 = time.perf_counter()
-    sc = validate(data)
+    sc = data if isinstance(data, Scenario) else validate(data)
     t1 = time.perf_counter()
     result = run_within_budget(sc, turn)
     t2 = time.perf_counter()
@@ -153,8 +154,10 @@ def model_payload(data: Any) -> dict[str, Any]:
 
 def csv_text(data: Any, turn: Turn | None = None) -> str:
     """The full-resolution trajectory CSV of the scenario ``data`` (as ``limbsim run`` writes
-    it), run within ``turn``."""
-    result = run_within_budget(validate(data), turn)
+    it), run within ``turn`` (``data`` may be a validated Scenario)."""
+    from limbsim.model.scenario import Scenario
+
+    result = run_within_budget(data if isinstance(data, Scenario) else validate(data), turn)
     with tempfile.TemporaryDirectory(prefix="limbsim-csv-") as folder:
         path = result.write_csv(Path(folder) / "trajectory.csv")
         return path.read_text(encoding="utf-8")

@@ -68,8 +68,10 @@ answers quote at most :data:`~limbsim.errors.QUOTE_CHARS` characters of a value.
 
 Concurrency. The endpoints are ``async``: the event loop keeps accepting and answering
 requests (``/api/health`` among them) while runs are computed in worker threads, at most
-:data:`~limbsim.app.gate.MAX_CONCURRENT_RUNS` at once (validation, simulation, packing); the
-others wait for a turn without holding a thread, so fifty queued requests cost what a few cost.
+:data:`~limbsim.app.gate.MAX_CONCURRENT_RUNS` at once (simulation, packing); the others wait for
+a turn without holding a thread, so fifty queued requests cost what a few cost. A scenario is
+validated before its request waits for a turn: a malformed one is answered at once, however
+busy the server is.
 A run is cancelled within milliseconds when its client disconnects or the server shuts down
 (the first Ctrl+C of ``limbsim gui``); see :mod:`limbsim.app.gate`. ``timing_ms.queue`` is the
 wait for a turn; ``/api/health`` counts the requests in progress.
@@ -108,6 +110,7 @@ from limbsim.app.budget import (
     TIME_BUDGET_S,
     Turn,
     scenario_of,
+    validate,
 )
 from limbsim.app.gate import Gate, Unavailable
 from limbsim.app.payloads import (
@@ -344,10 +347,14 @@ def create_app(time_budget_s: float = TIME_BUDGET_S) -> FastAPI:
     ) -> Response:
         """Run a scenario; the series are downsampled to ``max_samples`` (the CSV has all)."""
 
+        start = time.perf_counter()
+        sc = validate(body)  # before a turn: a malformed scenario never waits for one
+        checked = 1e3 * (time.perf_counter() - start)
+
         def work(turn: Turn) -> tuple[str, dict[str, float]]:
             queue = 1e3 * (turn.budget_s - (turn.deadline - time.perf_counter()))
-            payload = simulate_payload(body, max_samples, encoding, turn)
-            payload["timing_ms"]["queue"] = queue
+            payload = simulate_payload(sc, max_samples, encoding, turn)
+            payload["timing_ms"].update(validate=checked, queue=queue)
             start = time.perf_counter()
             content = json.dumps(payload, separators=(",", ":"), allow_nan=False)
             return content, {**payload["timing_ms"], "serialize": 1e3 * (time.perf_counter() - start)}
@@ -367,7 +374,8 @@ def create_app(time_budget_s: float = TIME_BUDGET_S) -> FastAPI:
         200: {"content": {"text/csv": {}}, "description": "trajectory.csv"}, **_ERRORS})
     async def csv(request: Request, body: ScenarioBody) -> Response:
         """The run's full-resolution trajectory CSV (as ``limbsim run`` writes it)."""
-        text = await gate.run(request, lambda turn: csv_text(body, turn))
+        sc = validate(body)  # before a turn, as /api/simulate
+        text = await gate.run(request, lambda turn: csv_text(sc, turn))
         return _attachment(text, "text/csv", "trajectory.csv")
 
     @app.post("/api/toml", tags=["api"], response_class=Response, responses={
