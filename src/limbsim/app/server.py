@@ -26,25 +26,18 @@ _GRACE_S = 5
 
 
 def warm_up() -> None:
-    """Load (or compile, on a machine's first run) the kernels of every model: a tiny run each."""
-    from limbsim.model.scenario import scenario_from_dict
-    from limbsim.sim.simulation import run
+    """Load (or compile, on a machine's first run) the kernels of the built-in scenarios, the
+    ones the page offers: a few steps each (:func:`limbsim.sim.warmup.warm_one`), so that after
+    ``make setup`` (``limbsim warmup``) this only loads them from the cache."""
+    from limbsim.model.scenario import builtin_scenarios
+    from limbsim.sim.warmup import structure_key, warm_one
 
-    sim = {"duration_s": 0.01, "dt_s": 0.001}
-    subject = {"mass_kg": 70.0, "height_m": 1.72}
-    passive = {"c": 1.0, "k1": 1.0, "k2": 1.0, "k3": 1.0, "k4": 1.0, "phi1_deg": -10.0,
-               "phi2_deg": 100.0}
-    pd = {"kp": 1.0, "kd": 0.1, "torque_limit_n_m": 10.0}
-    scenarios = [
-        {"model": "knee", "subject": subject, "simulation": sim, "muscle": {},
-         "stimulation": {"profile": "step"}, "joints": {"knee": {"passive": passive}}},
-        {"model": "arm", "subject": subject, "simulation": sim,
-         "joints": {"elbow": {"passive": passive, "active": pd}}},
-        {"model": "leg", "subject": subject, "simulation": sim},
-        {"model": "knee-spherical", "subject": subject, "simulation": sim},
-    ]
-    for data in scenarios:
-        run(scenario_from_dict(data), raise_on_divergence=False)
+    seen: set[str] = set()
+    for name in builtin_scenarios():
+        key = structure_key(name)
+        if key not in seen:
+            seen.add(key)
+            warm_one(name)
     import limbsim.analysis.pendulum  # noqa: F401  (the pendulum metrics of passive knee runs; scipy)
 
     KERNELS_READY.set()
