@@ -30,14 +30,9 @@ def warm_up() -> None:
     ones the page offers: a few steps each (:func:`limbsim.sim.warmup.warm_one`), so that after
     ``make setup`` (``limbsim warmup``) this only loads them from the cache."""
     from limbsim.model.scenario import builtin_scenarios
-    from limbsim.sim.warmup import structure_key, warm_one
+    from limbsim.sim.warmup import warm
 
-    seen: set[str] = set()
-    for name in builtin_scenarios():
-        key = structure_key(name)
-        if key not in seen:
-            seen.add(key)
-            warm_one(name)
+    warm(list(builtin_scenarios()), jobs=1)  # in this process: its threads' runs use them
     import limbsim.analysis.pendulum  # noqa: F401  (the pendulum metrics of passive knee runs; scipy)
 
     KERNELS_READY.set()

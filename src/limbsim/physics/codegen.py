@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numba
 
@@ -102,11 +103,12 @@ def cached(structure: Structure, method: str, function: str) -> bool:
 
 
 @contextmanager
-def compile_notice(structure: Structure, method: str, function: str) -> Iterator[None]:
-    """Around the first call of ``function`` of these kernels in a process: if numba's cache
-    holds no compiled code of it, log (INFO, logger ``limbsim``) that it compiles, and after the
-    body how long that took, so that a first run does not keep anyone waiting in silence."""
-    if cached(structure, method, function):
+def compile_notice(structure: Structure, method: str, dispatcher: Any) -> Iterator[None]:
+    """Around a call of compiled ``dispatcher`` of these kernels: if it has not run in this
+    process and numba's cache holds no compiled code of it, log (INFO, logger ``limbsim``) that
+    it compiles, and after the body how long that took, so that a first run does not keep
+    anyone waiting in silence."""
+    if dispatcher.signatures or cached(structure, method, dispatcher.py_func.__name__):
         yield
         return
     log.info("compiling the kernels of this model (%s, %s; the first run on this machine "

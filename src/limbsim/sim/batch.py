@@ -29,7 +29,6 @@ What is kept (``keep``): ``"final"`` (the last state of every variant), ``"every
 
 from __future__ import annotations
 
-import contextlib
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -248,11 +247,9 @@ class Batch:
             again = lo + np.flatnonzero(status[lo:hi] == RERUN)  # lanes that stopped early
             if again.size:  # their variants by the single-run kernel: exactly a single run
                 single = compiled.run_chunk
-                first = (codegen.compile_notice(structure, solver, "run_chunk")
-                         if not single.signatures else contextlib.nullcontext())
                 out = np.empty((again.size,) + states.shape[1:])
                 code, taken = np.empty(again.size, np.int64), np.empty(again.size, np.int64)
-                with first:
+                with codegen.compile_notice(structure, solver, single):
                     single(self.km, sm[again], sh[again], X0[again], J[again], MU[again],
                            ST[again], 0.0, dt, nsteps, every, energy_frac, out, code, taken)
                 states[again], status[again], steps[again] = out, code, taken
@@ -261,9 +258,7 @@ class Batch:
         for lo in range(0, N, CHUNK):
             hi = min(N, lo + CHUNK)
             # the first chunk compiles the kernel, or loads it from the cache
-            first = (codegen.compile_notice(structure, solver, run_chunk.py_func.__name__)
-                     if lo == 0 and not run_chunk.signatures else contextlib.nullcontext())
-            with first:
+            with codegen.compile_notice(structure, solver, run_chunk):
                 on_threads(advance, lo, hi, threads, LANES if lanes else 1)
         wall = time.perf_counter() - start
         t_steps = np.minimum(np.arange(nsave) * every, nsteps)

@@ -113,7 +113,7 @@ def integrate(km: KernelModel, x0: np.ndarray, *, solver: str = "rk4", dt: float
         # single run need not compile it)
         hist = np.zeros(codegen.kernels_for(km, solver).history_shape.py_func(km, dt))
         if not kernel.signatures:  # compile it, or load it from the cache, outside the timing
-            with codegen.compile_notice(Structure.of(km), solver, "integrate_fixed"):
+            with codegen.compile_notice(Structure.of(km), solver, kernel):
                 kernel(km, np.array(x0, dtype=float), t0, dt, 0, save_every, 0.0, 0, tol, out,
                        stages, hist)
         start = time.perf_counter()
