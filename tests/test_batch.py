@@ -8,7 +8,7 @@ import pytest
 import limbsim
 from limbsim.model.chain import build_chain
 from limbsim.model.subject import Subject
-from limbsim.physics.model import Structure, initial_activations, joint_column
+from limbsim.physics.model import Structure, initial_muscle_states, joint_column
 from limbsim.physics.terms.muscle import M_REC_KIND, M_STHR
 from limbsim.sim import solvers
 from limbsim.sim.batch import Batch
@@ -89,7 +89,7 @@ def test_lanes_that_stop_early_are_the_single_runs_exactly(name, joint):
         q0 = np.radians([b.scenario_initial[0].get(j, 0.0) for j in b.chain.joints])
         qd0 = np.radians([vel[v] if j == joint else 0.0 for j in b.chain.joints])
         x0 = b.layout.initial(b.chain.sigma, b.chain.base_rad, q0, qd0,
-                              **initial_activations(b.km.muscles, b.muscle_names))
+                              **initial_muscle_states(b.km.muscles, b.muscle_names, q0, qd0))
         single = solvers.integrate(b.km, x0, dt=1e-3,
                                    duration=1.0, save_every=10)
         assert res.status[v] == _STATUS[single.status]

@@ -32,7 +32,6 @@ from limbsim.io.export.osim import (
     BALL_COORDINATES,
     BALL_JOINT,
     LONG_AXIS_INERTIA_RATIO,
-    TENDON_SLACK_LENGTH_M,
     chain_to_osim,
     muscle_export_problem,
     passive_expression,
@@ -604,8 +603,9 @@ def test_spherical_knee_follows_limbsim(osim: Any, name: str, tmp_path: Path) ->
 @pytest.mark.parametrize("name", [c.name for c in MUSCLE_CASES])
 def test_muscle_knee_follows_limbsim(osim: Any, name: str) -> None:
     """The seated knee with its passive moments and one degroote-fregly-2016 extensor, exported
-    by chain_to_osim and loaded silently: one DeGrooteFregly2016Muscle (rigid tendon) whose
-    path is limbsim's fiber length and moment arm, and over 2 s (limbsim RK4 at dt 1e-4 in one
+    by chain_to_osim and loaded silently: one DeGrooteFregly2016Muscle (rigid tendon, or
+    elastic in OpenSim's explicit mode from limbsim's equilibrium) whose path is limbsim's
+    rigid-tendon fiber length and moment arm, and over 2 s (limbsim RK4 at dt 1e-4 in one
     run; OpenSim's Manager at accuracy 1e-12, read every 10 ms) the knee angle
     within 1e-6 rad, the tendon force within 1e-6 Fmax and the activation within 1e-6."""
     case = muscle_case(name)
@@ -613,8 +613,12 @@ def test_muscle_knee_follows_limbsim(osim: Any, name: str) -> None:
     assert peer.warnings == ""
     muscles = peer.model.getMuscles()
     assert muscles.getSize() == 1 and peer.muscle is not None
-    assert peer.muscle.get_ignore_tendon_compliance()
-    assert peer.muscle.get_tendon_slack_length() == TENDON_SLACK_LENGTH_M
+    elastic = case.muscle.tendon != "rigid"
+    assert peer.muscle.get_ignore_tendon_compliance() is not elastic
+    assert peer.muscle.get_tendon_slack_length() == case.muscle.tendon_slack_length_m
+    if elastic:  # OpenSim starts from the exported equilibrium, to the last bit
+        f_t = limbsim_muscle(case, duration=MUSCLE_DT_S).force[0] / case.muscle.fmax_n
+        assert peer.muscle.getNormalizedTendonForce(peer.model.initializeState()) == f_t
     assert peer.model.getControllerSet().getSize() == 1
     q = np.radians(MUSCLE_PATH_ANGLES_DEG)
     length, arm = muscle_path(case, q)

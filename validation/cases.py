@@ -437,6 +437,13 @@ def _muscle_cases() -> tuple[MuscleCase, ...]:
                    degroote_quadriceps(initial_activation=0.05, moment_arm="delp-1990-vasti"),
                    Stimulation("trapezoid", amplitude=0.8, onset_s=0.5, rise_s=0.2,
                                plateau_s=0.6, fall_s=0.3)),
+        # without fiber damping the fiber needs an activation that stays well above zero
+        MuscleCase("elastic-tendon", "De Groote muscle on an elastic tendon (explicit, no fiber "
+                   "damping): excitation 0.3, rising to 0.8 from 0.5 to 0.6 s",
+                   degroote_quadriceps(initial_activation=0.3, tendon="degroote-fregly-2016",
+                                       fiber_damping=0.0),
+                   Stimulation("csv", times_s=np.array([0.0, 0.5, 0.6, 2.0]),
+                               values=np.array([0.3, 0.3, 0.8, 0.8]))),
         MuscleCase("parallel-elastic", "De Groote muscle: with its parallel element, ramp to "
                    "0.6 (0.3 s + 0.4 s)",
                    degroote_quadriceps(initial_activation=0.05, parallel_elastic=True),
@@ -448,7 +455,7 @@ def _muscle_cases() -> tuple[MuscleCase, ...]:
 #: (b) a step of excitation, (c) Geyer's angle-dependent moment arm (an OpenSim ``Sine`` path
 #: length) with a trapezoid, (d) the vasti's published moment-arm curve (an OpenSim
 #: ``PolynomialFunction`` path length, the quartic's integral), (e) the parallel elastic element
-#: with a ramp.
+#: with a ramp, (f) an elastic tendon (De Groote's tendon curve, its force a state) with a step.
 MUSCLE_CASES: tuple[MuscleCase, ...] = _muscle_cases()
 
 

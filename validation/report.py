@@ -161,12 +161,15 @@ the rows "max |de|" compare the axis itself, through the pole.
 
 The knee with one De Groote muscle (issue #17): the seated knee (`{mus_table}` table, the subject
 above) from rest at knee {mus_q0:g} deg with the Davy & Audu 1987 passive moments and one
-extensor of the `degroote-fregly-2016` model (rigid tendon, Fmax 1800 N, l_opt 0.087 m at 60 deg,
-a constant moment arm of 0.04 m or Geyer's r0 cos(pi - q - phi_max) with r0 0.06 m, phi_max 165
-deg, rho 1; De Groote's activation; recruitment linear 0..1, so excitation = stimulus), run by
+extensor of the `degroote-fregly-2016` model (rigid tendon, or in the elastic-tendon case OpenSim
+4.6's tendon curve with l_Ts 0.136 m, strain 0.049 at Fmax and no fiber damping, starting from
+limbsim's equilibrium; Fmax 1800 N, l_opt 0.087 m at 60 deg, a constant moment arm of 0.04 m,
+Geyer's r0 cos(pi - q - phi_max) with r0 0.06 m, phi_max 165 deg, rho 1, or the vasti's quartic of
+Delp 1990; De Groote's activation; recruitment linear 0..1, so excitation = stimulus), run by
 limbsim (RK4 at dt = {mus_dt:g} s for {mus_dur:g} s, whatever the duration above) and exported by
 `chain_to_osim` as a `DeGrooteFregly2016Muscle` on a `FunctionBasedPath` (a polynomial length for
-the constant moment arm, a `Sine` for Geyer's) with its excitation in a `PrescribedController`;
+the constant and polynomial moment arms, a `Sine` for Geyer's; `ignore_tendon_compliance` false
+and the explicit mode for the elastic tendon) with its excitation in a `PrescribedController`;
 OpenSim at accuracy {mus_acc:g}, compared every {mus_every:g} s.
 """
 

@@ -14,6 +14,7 @@ import numpy as np
 from limbsim.physics.terms.muscle import (
     ACTIVATION_KINDS,
     ARM_KINDS,
+    DEGROOTE_TENDON,
     FL_KINDS,
     FV_KINDS,
     M_A0,
@@ -24,6 +25,7 @@ from limbsim.physics.terms.muscle import (
     M_ARM_C3,
     M_ARM_C4,
     M_ARM_KIND,
+    M_BETA,
     M_DIR,
     M_E0,
     M_FAT_ON,
@@ -35,7 +37,9 @@ from limbsim.physics.terms.muscle import (
     M_FV_N,
     M_JOINT,
     M_KPE,
+    M_KT,
     M_LOPT,
+    M_LTS,
     M_MUMIN,
     M_PE_KIND,
     M_PHIMAX,
@@ -45,6 +49,10 @@ from limbsim.physics.terms.muscle import (
     M_RHO,
     M_SSAT,
     M_STHR,
+    M_TC1,
+    M_TC2,
+    M_TC3,
+    M_TENDON_KIND,
     M_TF,
     M_TFAT,
     M_TR,
@@ -65,6 +73,8 @@ from limbsim.physics.terms.muscle import (
     S_TARGET,
     STIM_KINDS,
     STIM_ROW,
+    TENDON_KINDS,
+    tendon_stiffness,
 )
 
 
@@ -184,6 +194,31 @@ def arm_problem(kind: str, coefficients: Any, r0: float | None) -> tuple[str, st
     return None
 
 
+#: The force-velocity curves an elastic tendon's fiber can be solved with (De Groote's).
+ELASTIC_FV = ("degroote-2016", "degroote-fregly-2016")
+#: Millard et al. (2013)'s fiber damping, the default with an elastic tendon (Fmax per v_max).
+ELASTIC_DAMPING = 0.1
+
+
+def tendon_problem(tendon: str, force_velocity: str, fiber_damping: float | None,
+                   initial_activation: float) -> tuple[str, str, str] | None:
+    """Why an elastic ``tendon`` is refused with these fields (the force-velocity curve
+    resolved from the model): (field, allowed, hint), or None. The fiber's velocity is solved
+    from De Groote's force-velocity curve, and without fiber damping it needs an activation
+    that never reaches zero (OpenSim's explicit mode)."""
+    if tendon == "rigid":
+        return None
+    if force_velocity not in ELASTIC_FV:
+        return ("force_velocity", " or ".join(ELASTIC_FV) + " with an elastic tendon",
+                "the fiber's velocity is solved from De Groote's curve (model = "
+                "'degroote-fregly-2016' sets it)")
+    if fiber_damping == 0.0 and not initial_activation > 0.0:
+        return ("initial_activation", "> 0 with an elastic tendon and fiber_damping = 0",
+                f"the fiber's force then needs a > 0; or keep fiber_damping > 0 (default "
+                f"{ELASTIC_DAMPING:g})")
+    return None
+
+
 def _key(default: Any, allowed: str, description: str, **constraints: Any) -> Any:
     """A muscle field: its default, its allowed values in words and as pydantic constraints
     (``gt``, ``ge``, ``lt``, ``le``, ``choices``), and its meaning; the scenario's ``[muscle]``
@@ -272,6 +307,22 @@ class Muscle:
                        gt=0.0, le=20.0)
     strain_pe: float = _key(0.6, "0 to 2", "Strain e0 of the parallel element at Fmax.",
                             gt=0.0, le=2.0)
+    tendon: str = _key("rigid", ", ".join(TENDON_KINDS),
+                       "Tendon: rigid, or elastic with De Groote et al.'s (2016) published curve "
+                       "or OpenSim 4.6's (its normalized force a state; needs a De Groote "
+                       "force-velocity curve).",
+                       choices=TENDON_KINDS)
+    tendon_slack_length_m: float = _key(0.136, "0 < l_Ts <= 1 m",
+                                        "Tendon slack length l_Ts, m (gait2392 vas_int_r): the "
+                                        "path is l_opt + l_Ts long at the optimal angle.",
+                                        gt=0.0, le=1.0)
+    tendon_strain: float = _key(0.049, "0 < strain <= 0.2",
+                                "Tendon strain at Fmax (De Groote 2016, OpenSim: 0.049).",
+                                gt=0.0, le=0.2)
+    fiber_damping: float | None = _key(
+        None, "0 to 1 (Fmax per v_max)",
+        "Fiber damping beta, force beta Fmax v/v_max (default 0.1 with an elastic tendon, "
+        "Millard et al. 2013; 0 with a rigid one).", ge=0.0, le=1.0)
     initial_activation: float = _key(0.0, "0 to 1", "Activation a at t = 0.", ge=0.0, le=1.0)
     fatigue: bool = _key(False, "true or false", "Riener & Veltink (1998) fatigue.")
     fitness_min: float = _key(0.2, "0 to 1", "mu_min.", ge=0.0, lt=1.0)
@@ -295,6 +346,14 @@ class Muscle:
             raise ValueError(f"{field} = {getattr(self, field)!r}: allowed {allowed} ({hint})")
         if self.arm_kind == "polynomial":
             object.__setattr__(self, "moment_arm_m", self.arm_coefficients()[0])
+        if self.fiber_damping is None:
+            object.__setattr__(self, "fiber_damping",
+                               0.0 if self.tendon == "rigid" else ELASTIC_DAMPING)
+        problem = tendon_problem(self.tendon, str(self.force_velocity), self.fiber_damping,
+                                 self.initial_activation)
+        if problem is not None:
+            field, allowed, hint = problem
+            raise ValueError(f"{field} = {getattr(self, field)!r}: allowed {allowed} ({hint})")
         geyer = self.moment_arm == "geyer"
         t_r, t_f = ACTIVATION_PRESETS[str(self.activation)]
         for key, value in (
@@ -361,6 +420,13 @@ class Muscle:
         r[M_TFAT] = self.t_fatigue_s
         r[M_TREC] = self.t_recovery_s
         r[M_A0] = self.initial_activation
+        r[M_TENDON_KIND] = TENDON_KINDS.index(self.tendon)
+        r[M_LTS] = self.tendon_slack_length_m
+        if self.tendon != "rigid":
+            kind = TENDON_KINDS.index(self.tendon)
+            r[M_KT] = tendon_stiffness(kind, self.tendon_strain)
+            r[M_TC1], r[M_TC2], r[M_TC3] = DEGROOTE_TENDON[kind]
+        r[M_BETA] = self.fiber_damping
         return r
 
 

@@ -271,6 +271,11 @@ class _MuscleTable(_Table):
         moment_arm: str
         moment_arm_m: float | None
         moment_arm_polynomial: list[float] | None
+        model: str
+        force_velocity: str | None
+        tendon: str
+        fiber_damping: float | None
+        initial_activation: float
 
     @model_validator(mode="after")
     def _recruitment_range(self) -> _MuscleTable:
@@ -284,6 +289,17 @@ class _MuscleTable(_Table):
         from limbsim.model.muscles import arm_problem
 
         problem = arm_problem(self.moment_arm, self.moment_arm_polynomial, self.moment_arm_m)
+        if problem is not None:
+            field, allowed, hint = problem
+            raise _Invalid(field, getattr(self, field), allowed, hint)
+        return self
+
+    @model_validator(mode="after")
+    def _tendon(self) -> _MuscleTable:
+        from limbsim.model.muscles import MODELS, tendon_problem
+
+        problem = tendon_problem(self.tendon, self.force_velocity or MODELS[self.model][1],
+                                 self.fiber_damping, self.initial_activation)
         if problem is not None:
             field, allowed, hint = problem
             raise _Invalid(field, getattr(self, field), allowed, hint)

@@ -16,6 +16,9 @@ INTEGRATORS = FIXED_STEP + ADAPTIVE
 
 #: Order of accuracy of each fixed-step method (tests check the observed order against it).
 ORDER = {"rk4": 4, "semi-implicit-euler": 1}
+#: Each fixed-step method's stability interval on the negative real axis, |lambda dt| (a first-
+#: order state such as a tendon force: RK4's 2.785, explicit Euler's 2 for semi-implicit Euler).
+STABLE_LAMBDA_DT = {"rk4": 2.785, "semi-implicit-euler": 2.0}
 
 #: Allowed growth of the energy account, as a fraction of the model's energy scale (the sum of
 #: its gravity constants plus the initial kinetic and elastic energy), before a run is declared

@@ -25,8 +25,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from limbsim.errors import InputError
 from limbsim.physics.terms import JOINT_TERMS, MODEL_TERMS, TERMS, Term
-from limbsim.physics.terms.muscle import M_A0, MUSCLE_ROW, STIM_ROW
+from limbsim.physics.terms import muscle as muscle_term
+from limbsim.physics.terms.muscle import M_A0, M_JOINT, M_LTS, M_TENDON_KIND, MUSCLE_ROW, STIM_ROW
 
 
 class KernelModel(NamedTuple):
@@ -116,13 +118,18 @@ def model_row() -> np.ndarray:
     return np.array([p.default for t in MODEL_TERMS for p in t.params], dtype=float)
 
 
-def check_run(joints: np.ndarray, names: tuple[str, ...], solver: str, dt: float) -> None:
+def check_run(joints: np.ndarray, names: tuple[str, ...], solver: str, dt: float,
+              muscles: np.ndarray | None = None, muscle_names: tuple[str, ...] = ()) -> None:
     """Let every joint term refuse a run by ``solver`` at step ``dt`` of its rows in the joint
     table (..., n, JOINT_WIDTH) at joints ``names`` (``Term.check_run``: a delayed reflex needs a
-    fixed step of at most half its delay)."""
+    fixed step of at most half its delay), and the muscle term its rows (..., m, MUSCLE_ROW)
+    of ``muscle_names`` (an elastic tendon a step its stiffness allows)."""
     J = np.asarray(joints).reshape(-1, len(names), JOINT_WIDTH)
     for term in JOINT_TERMS:
         term.check_run(term_rows(term, J), names, solver, dt)
+    if muscle_names:
+        rows = np.asarray(muscles).reshape(-1, len(muscle_names), MUSCLE_ROW)
+        muscle_term.TERM.check_run(rows, muscle_names, solver, dt)
 
 
 def term_rows(term: Term, table: np.ndarray) -> np.ndarray:
@@ -322,10 +329,35 @@ class StateLayout:
                                                                         states[..., n:2 * n])
 
 
-def initial_activations(muscles: np.ndarray, names: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """Each muscle's initial activation by state name, from its rows: ``muscles`` is
-    (m, MUSCLE_ROW) for one model or (N, m, MUSCLE_ROW) for a batch's variants."""
-    return {f"{name}_activation": muscles[..., k, M_A0] for k, name in enumerate(names)}
+def initial_muscle_states(muscles: np.ndarray, names: tuple[str, ...], q: np.ndarray,
+                          qd: np.ndarray) -> dict[str, np.ndarray]:
+    """Each muscle's initial activation, and with an elastic tendon its tendon force in
+    equilibrium at the initial joint angles q and velocities qd (rad, rad/s, (..., n)), by
+    state name, from its rows: ``muscles`` is (m, MUSCLE_ROW) for one model or (N, m,
+    MUSCLE_ROW) for a batch's variants. Raises :class:`~limbsim.errors.InputError` where no
+    tendon force balances the fiber."""
+    out = {f"{name}_activation": muscles[..., k, M_A0] for k, name in enumerate(names)}
+    rows = np.asarray(muscles, dtype=float)
+    q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+    for k, name in enumerate(names):
+        if not np.any(rows[..., k, M_TENDON_KIND]):
+            continue
+        row = rows[..., k, :].reshape(-1, MUSCLE_ROW)
+        j = row[:, M_JOINT].astype(int)
+        at = np.arange(row.shape[0])
+        f_t = muscle_term.tendon_equilibria(row, q.reshape(-1, q.shape[-1])[at, j],
+                                            qd.reshape(-1, qd.shape[-1])[at, j])
+        if not np.all(np.isfinite(f_t)):
+            bad = row[~np.isfinite(f_t)][0]
+            raise InputError(f"{name}.tendon_slack_length_m", float(bad[M_LTS]),
+                             "a slack length with which a tendon force from "
+                             f"{-bad[muscle_term.M_TC3]:g} to 5 Fmax balances the fiber at the "
+                             "initial angle",
+                             "the fiber is far from its optimal length there: check "
+                             "optimal_angle_deg and the initial angle")
+        out[f"{name}_tendon_force_norm"] = f_t.reshape(rows.shape[:-2]) if rows.ndim == 3 \
+            else f_t[0]
+    return out
 
 
 def joint_angles(sigma: np.ndarray, base: float, theta: np.ndarray) -> np.ndarray:

@@ -49,7 +49,7 @@ from limbsim.physics.model import (
     StateLayout,
     Structure,
     check_run,
-    initial_activations,
+    initial_muscle_states,
     joint_column,
 )
 from limbsim.physics.status import RERUN
@@ -240,7 +240,7 @@ class Batch:
         MU = _channel_rows(muscle, self.km.muscles, N, "muscle")
         ST = _channel_rows(stimulation, self.km.stimulation, N, "stimulation")
         SS = self._series(series, N, ST)
-        check_run(J, chain.joints, solver, dt)
+        check_run(J, chain.joints, solver, dt, MU, self.muscle_names)
         # the lanes' structure fixes what the single runs choose at run time (muscle curves);
         # the single-run kernel (fewer variants, no lanes form, reruns) is the single runs' own
         scalar = Structure.of(self.km, J, MU, ST)
@@ -251,7 +251,8 @@ class Batch:
                                 self.muscle_names, chain.joints)
         n = len(chain.joints)
         X0 = layout.initial(chain.sigma, chain.base_rad, q0.reshape(N, n), qd0.reshape(N, n),
-                            **initial_activations(MU, self.muscle_names))
+                            **initial_muscle_states(MU, self.muscle_names, q0.reshape(N, n),
+                                                    qd0.reshape(N, n)))
         # every `every`-th state and the last one reached (a run stopped early saves no more)
         t_steps = saved_steps(nsteps, every)
         nsave = t_steps.size

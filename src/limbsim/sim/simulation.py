@@ -131,11 +131,12 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
     terms = {"passive": passive or {}, "active": active or {}, **(joint_terms or {})}
     km = kernel_model(chain, joint_terms=terms, coupled=coupled,
                       coupled_fixed_deg=coupled_fixed_deg, muscles=pairs)
-    physics_model.check_run(km.joints, chain.joints, solver, dt)
     names = tuple(m.name for m, _ in pairs)
+    physics_model.check_run(km.joints, chain.joints, solver, dt, km.muscles, names)
     layout = state_layout(chain, km, names)
     x0 = layout.initial(chain.sigma, chain.base_rad, np.array(q0), np.array(qd0),
-                        **physics_model.initial_activations(km.muscles, names))
+                        **physics_model.initial_muscle_states(km.muscles, names, np.array(q0),
+                                                              np.array(qd0)))
     settle = math.radians(settle_velocity_deg_s) if settle_velocity_deg_s is not None else None
 
     def columns_of(t: np.ndarray, x: np.ndarray) -> dict[str, np.ndarray]:

@@ -47,9 +47,10 @@ force.
 
 Muscles. A muscle of the ``degroote-fregly-2016`` model (:mod:`limbsim.physics.terms.muscle`:
 OpenSim's own curves, De Groote's activation dynamics, rigid tendon) is written as a
-``DeGrooteFregly2016Muscle`` (``ignore_tendon_compliance``, no pennation, no fiber damping) on a
-``FunctionBasedPath`` whose length is limbsim's fiber length plus a tendon slack length
-(:data:`TENDON_SLACK_LENGTH_M`; a rigid tendon only shifts the path): a ``PolynomialFunction`` of
+``DeGrooteFregly2016Muscle`` (no pennation; ``ignore_tendon_compliance`` for a rigid tendon, and
+for an elastic one the explicit mode with ``default_normalized_tendon_force`` limbsim's
+equilibrium at the default angle) on a ``FunctionBasedPath`` whose length is limbsim's
+rigid-tendon fiber length plus the tendon slack length: a ``PolynomialFunction`` of
 the joint's coordinate for a constant or polynomial moment arm (the polynomial's integral), a
 ``Sine`` for Geyer's, so that OpenSim's moment
 arm -dL/dq is limbsim's direction times r(q). Its excitation u(s(t)) (the recruitment of the
@@ -57,7 +58,8 @@ stimulus) is a ``PrescribedController``: a ``PiecewiseConstantFunction`` for a s
 ``PiecewiseLinearFunction`` through the knots of a ramp, trapezoid or CSV profile (with the
 identity recruitment, ``linear`` from 0 to 1, for which u = s). What OpenSim's muscle does not
 have is refused by :func:`muscle_export_problem` (the exporter lists such a muscle as not
-exported): other curves, fatigue, rho != 1, a parallel element other than k_PE = 4, a PID
+exported): other curves, fatigue, rho != 1, a parallel element other than k_PE = 4, an elastic tendon with
+fiber damping (OpenSim's explicit mode solves the fiber's velocity without it), a PID
 stimulus, a ramp, trapezoid or CSV stimulus that jumps (a zero rise or fall time, a repeated
 time), or an initial activation of 0 (OpenSim's must be positive). OpenSim 4.6 keeps the
 activation time constants and smoothing of the first DeGroote muscle it evaluates for every one
@@ -83,6 +85,8 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from limbsim.errors import InputError
 from limbsim.io.export.ball import ball_of
 from limbsim.model.chain import Chain
@@ -96,10 +100,6 @@ LONG_AXIS_INERTIA_RATIO = 0.1
 #: sockets), which every OpenSim 4.x reads; later versions log "Updating Model file from 40000 to
 #: latest format" at level info (no change to these elements, no warning).
 DOCUMENT_VERSION = "40000"
-
-#: Tendon slack length of an exported muscle, m: with a rigid tendon it only adds to the path
-#: length (fiber length = path length - slack length).
-TENDON_SLACK_LENGTH_M = 0.2
 
 #: Radius of the display cylinders, m.
 DISPLAY_RADIUS_M = 0.02
@@ -278,7 +278,8 @@ def chain_to_osim(chain: Chain, *, passive: Mapping[str, Any] | None = None,
         controllers = ET.SubElement(ET.SubElement(model_node, "ControllerSet",
                                                   name="controllerset"), "objects")
         for muscle, stimulation in muscles:
-            _muscle(forces, controllers, muscle, stimulation)
+            j = chain.joints.index(muscle.joint)
+            _muscle(forces, controllers, muscle, stimulation, q0[j], qd0[j])
     return _document_text(doc)
 
 
@@ -297,6 +298,11 @@ def muscle_export_problem(muscle: Any, stimulation: Any, first: Any = None) -> s
         return "OpenSim's muscle has no fatigue"
     if muscle.rho != 1.0:
         return "OpenSim's fiber follows its path (rho = 1)"
+    if muscle.tendon not in ("rigid", model):
+        return f"OpenSim 4.6's tendon curve is the {model} one (this one: {muscle.tendon})"
+    if muscle.tendon != "rigid" and muscle.fiber_damping != 0.0:
+        return ("OpenSim's explicit tendon mode solves the fiber's velocity without the fiber "
+                "damping, so its fiber and tendon forces would differ (give fiber_damping = 0)")
     constants = ("t_rise_s", "t_fall_s", "activation_smoothing")
     if first is not None and any(getattr(muscle, k) != getattr(first, k) for k in constants):
         return (f"OpenSim 4.6 uses the first DeGroote muscle's activation constants ({first.name}'s "
@@ -346,10 +352,15 @@ def _excitation(muscle: Any, stimulation: Any) -> tuple[str, list[float], list[f
     return "PiecewiseLinearFunction", [0.0, onset, *ends], [0.0, 0.0, a, a, 0.0]
 
 
-def _muscle(forces: ET.Element, controllers: ET.Element, muscle: Any,
-            stimulation: Any) -> None:
-    """One ``DeGrooteFregly2016Muscle`` on a ``FunctionBasedPath`` and its controller."""
+def _muscle(forces: ET.Element, controllers: ET.Element, muscle: Any, stimulation: Any,
+            q0: float, qd0: float) -> None:
+    """One ``DeGrooteFregly2016Muscle`` on a ``FunctionBasedPath`` and its controller; ``q0``,
+    ``qd0``: its joint's default angle and velocity (rad, rad/s), where an elastic tendon
+    starts in limbsim's equilibrium."""
+    from limbsim.physics.terms import muscle as terms
+
     joint = muscle.joint
+    slack = float(muscle.tendon_slack_length_m)
     direction, r0, l_opt, q_opt = (float(muscle.direction), float(muscle.moment_arm_m),
                                    float(muscle.optimal_fiber_length_m),
                                    math.radians(muscle.optimal_angle_deg))
@@ -361,12 +372,12 @@ def _muscle(forces: ET.Element, controllers: ET.Element, muscle: Any,
     if muscle.moment_arm == "constant":
         poly = ET.SubElement(length, "PolynomialFunction")
         _text(poly, "coefficients", _vec(-direction * r0,
-                                         TENDON_SLACK_LENGTH_M + l_opt + direction * r0 * q_opt))
+                                         slack + l_opt + direction * r0 * q_opt))
     elif muscle.arm_kind == "polynomial":  # -direction times the integral of r, highest first
         c = muscle.arm_coefficients()
         integral = [0.0] + [ci / (i + 1) for i, ci in enumerate(c)]  # P(q), lowest first
         at_opt = sum(p * q_opt ** i for i, p in enumerate(integral))
-        lowest = [TENDON_SLACK_LENGTH_M + l_opt + direction * at_opt] + [
+        lowest = [slack + l_opt + direction * at_opt] + [
             -direction * p for p in integral[1:]]
         poly = ET.SubElement(length, "PolynomialFunction")
         _text(poly, "coefficients", _vec(*reversed(lowest)))
@@ -377,24 +388,33 @@ def _muscle(forces: ET.Element, controllers: ET.Element, muscle: Any,
         _text(sine, "amplitude", _num(direction * r0))
         _text(sine, "omega", _num(1.0))
         _text(sine, "phase", _num(phi_max))
-        _text(sine, "offset", _num(TENDON_SLACK_LENGTH_M + l_opt
+        _text(sine, "offset", _num(slack + l_opt
                                    - direction * r0 * math.sin(q_opt + phi_max)))
     node.insert(0, ET.Comment(
         f" limbsim muscle {muscle.name} ({'extensor' if direction < 0 else 'flexor'} of {joint}, "
-        f"model {muscle.model}): fiber length = path length - tendon slack (rigid tendon), "
+        f"model {muscle.model}, tendon {muscle.tendon}): the rigid-tendon fiber length is the "
+        "path length - tendon slack length, "
         f"moment arm {muscle.moment_arm} r0 = {_num(r0)} m. "))
     for tag, value in (
             ("max_isometric_force", muscle.fmax_n), ("optimal_fiber_length", l_opt),
-            ("tendon_slack_length", TENDON_SLACK_LENGTH_M), ("pennation_angle_at_optimal", 0.0),
+            ("tendon_slack_length", slack), ("pennation_angle_at_optimal", 0.0),
             ("max_contraction_velocity", muscle.vmax_m_s / l_opt),
-            ("ignore_tendon_compliance", "true"), ("ignore_activation_dynamics", "false"),
+            ("ignore_tendon_compliance", "true" if muscle.tendon == "rigid" else "false"),
+            ("tendon_compliance_dynamics_mode", "explicit"),
+            ("tendon_strain_at_one_norm_force", muscle.tendon_strain),
+            ("ignore_activation_dynamics", "false"),
             ("ignore_passive_fiber_force", "false" if muscle.parallel_elastic else "true"),
             ("passive_fiber_strain_at_one_norm_force", muscle.strain_pe),
             ("activation_time_constant", muscle.t_rise_s),
             ("deactivation_time_constant", muscle.t_fall_s),
-            ("default_activation", muscle.initial_activation), ("fiber_damping", 0.0),
+            ("default_activation", muscle.initial_activation),
+            ("fiber_damping", muscle.fiber_damping),
             ("activation_dynamics_smoothing", muscle.activation_smoothing)):
         _text(node, tag, value if isinstance(value, str) else _num(float(value)))
+    if muscle.tendon != "rigid":
+        row = muscle.row(0)[None, :]
+        f_t = terms.tendon_equilibria(row, np.array([q0]), np.array([qd0]))[0]
+        _text(node, "default_normalized_tendon_force", _num(float(f_t)))
     controller = ET.SubElement(controllers, "PrescribedController", name=f"{muscle.name}_excitation")
     _text(controller, "socket_actuators", f"/forceset/{muscle.name}")
     functions = ET.SubElement(ET.SubElement(controller, "FunctionSet", name="ControlFunctions"),

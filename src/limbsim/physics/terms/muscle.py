@@ -63,6 +63,24 @@ Moment arm r(q):
     :data:`limbsim.model.muscles.ARM_PRESETS`, with their sources).
     Fiber length l(q) = l_opt - direction rho integral_{q_opt}^{q} r(q') dq' (closed form for each),
     so that dl/dq = -direction rho r(q) exactly and the muscle's work is its energy account's.
+Tendon, ``tendon``:
+    ``rigid``: the fiber takes the whole path, l = l(q) above (no state).
+    ``degroote-2016`` / ``degroote-fregly-2016`` (De Groote et al. 2016; the explicit form of
+    OpenSim's DeGrooteFregly2016Muscle): the normalized tendon force f_T is a state. The tendon
+    curve f_T = c1 exp(k_T (l~_T - c2)) - c3, l~_T = l_T/l_Ts, with (c1, c2, c3) = (0.2, 0.995,
+    0.25) published (sympy's TendonForceLengthDeGroote2016) or (0.2, 1, 0.2) as OpenSim 4.6
+    computes it (zero at the slack length), see :data:`DEGROOTE_TENDON`; k_T from the strain
+    at Fmax (0.049): 33.94 or ln 6/0.049. The path is l_MT(q) = l(q) + l_Ts long and the fiber
+    l_MT - l_T. The fiber's velocity v solves the force balance f_T = mu a f_L f_V(v/v_max) +
+    f_PE + beta v/v_max (:func:`fiber_velocity_elastic`), and df_T/dt = k_T (f_T + c3) v_T/l_Ts
+    with v_T = v_MT - v the tendon's lengthening. beta, the fiber damping (Millard et al. 2013,
+    J Biomech Eng 135:021005; default 0.1 with an elastic tendon, 0 with a rigid one), keeps
+    the balance solvable at a = 0; with beta = 0 (OpenSim's explicit mode) the activation must
+    stay above zero. The run starts in OpenSim's equilibrium (:func:`tendon_equilibria`). The
+    relaxed tendon's force relaxes at the rate k_T c3 v_max/(l_Ts beta): a fixed step must keep
+    it within the method's stability interval (:meth:`Muscles.check_run`). The muscle's work
+    is the fiber's: the joint's power plus the tendon's, whose strain energy
+    (:func:`tendon_energy`) is stored in the energy account's U.
 Fatigue (Riener & Veltink 1998 fitness, as implemented in cocofest):
     dmu/dt = (mu_min - mu) a/T_fat + (1 - mu)(1 - a)/T_rec; mu_min 0.2, T_fat 30 s, T_rec 50 s.
 Closed-loop stimulation (PID on the joint angle, the classic FES control task):
@@ -85,8 +103,11 @@ from limbsim.physics.terms.base import WORK, State, Term
 (M_JOINT, M_DIR, M_FMAX, M_LOPT, M_VMAX, M_QOPT, M_FL_KIND, M_FL_WIDTH, M_FV_K, M_FV_N,
  M_ARM_KIND, M_R0, M_PHIMAX, M_RHO, M_REC_KIND, M_STHR, M_SSAT, M_TR, M_TF, M_PE_KIND, M_KPE,
  M_E0, M_FAT_ON, M_MUMIN, M_TFAT, M_TREC, M_FV_KIND, M_ACT_KIND, M_ACT_B, M_A0,
- M_ARM_C1, M_ARM_C2, M_ARM_C3, M_ARM_C4) = range(34)
-MUSCLE_ROW = 34
+ M_ARM_C1, M_ARM_C2, M_ARM_C3, M_ARM_C4, M_TENDON_KIND, M_LTS, M_KT, M_BETA, M_TC1, M_TC2,
+ M_TC3) = range(41)
+MUSCLE_ROW = 41
+#: The columns of an elastic tendon's curve: k_T, then the constants c1, c2, c3.
+TENDON_SHAPE = (M_KT, M_TC1, M_TC2, M_TC3)
 #: The columns of a moment arm's shape (:func:`moment_arm`): r0 (the polynomial's c0), Geyer's
 #: phi_max, the polynomial's c1..c4.
 ARM_SHAPE = (M_R0, M_PHIMAX, M_ARM_C1, M_ARM_C2, M_ARM_C3, M_ARM_C4)
@@ -114,6 +135,18 @@ DEGROOTE_FV = ((-0.318, -8.149, -0.374, 0.886),
 #: OpenSim's passive curve is zero at this normalized fiber length (its minimum).
 DEGROOTE_FREGLY_MIN_LENGTH = 0.2
 ARM_KINDS = ("constant", "geyer", "polynomial")
+#: Tendon models (kind 0: rigid, no state; the others integrate the normalized tendon force).
+TENDON_KINDS = ("rigid", "degroote-2016", "degroote-fregly-2016")
+#: De Groote et al. (2016) tendon force-length constants (c1, c2, c3) of f_T = c1 exp(k_T (l~_T -
+#: c2)) - c3 by kind: the published ones (sympy's TendonForceLengthDeGroote2016.with_defaults;
+#: f_T(1) = -0.013, not quite slack at the slack length) and OpenSim 4.6's
+#: (DeGrooteFregly2016Muscle, measured with calcTendonForceMultiplier to 1e-15: 0.2 (exp(k_T
+#: (l~_T - 1)) - 1), zero at l~_T = 1). k_T follows from the strain at Fmax
+#: (:func:`tendon_stiffness`).
+DEGROOTE_TENDON = {1: (0.2, 0.995, 0.25), 2: (0.2, 1.0, 0.2)}
+#: Newton steps of the fiber velocity of an elastic tendon (:func:`fiber_velocity_elastic`):
+#: from an upper bound they reach the root to 1e-15 in 6 over |c| < 1e5 and 1e-8 < P, Q < 1.
+ELASTIC_NEWTON_STEPS = 8
 RECRUITMENT_KINDS = ("tanh", "linear")
 STIM_KINDS = ("none", "step", "ramp", "trapezoid", "csv", "pid")
 STIM_NONE, STIM_STEP, STIM_RAMP, STIM_TRAPEZOID, STIM_CSV, STIM_PID = range(6)
@@ -425,6 +458,113 @@ def fiber_length(kind, direction, shape, rho, l_opt, q_opt, q):  # type: ignore[
     return fiber_length_polynomial(direction, shape, rho, l_opt, q_opt, q)
 
 
+def tendon_stiffness(kind: int, strain: float) -> float:
+    """k_T of De Groote's tendon curve of ``kind`` that makes f_T = 1 at tendon strain
+    ``strain`` (l~_T = 1 + strain): ln((1 + c3)/c1)/(1 + strain - c2); 33.94 with the published
+    constants at 0.049 (sympy's, and OpenSim's default strain), ln 6/0.049 = 36.57 with OpenSim
+    4.6's."""
+    c1, c2, c3 = DEGROOTE_TENDON[kind]
+    return float(np.log((1.0 + c3) / c1) / (1.0 + strain - c2))
+
+
+@njit(inline="always")
+def tendon_length(f_t, shape):  # type: ignore[no-untyped-def]
+    """l~_T = l_T/l_Ts at normalized tendon force f_T, ``shape`` = (k_T, c1, c2, c3)
+    (:data:`TENDON_SHAPE`): the curve's inverse c2 + ln((f_T + c3)/c1)/k_T."""
+    k_t, c1, c2, c3 = shape
+    return c2 + elementary.log((f_t + c3) / c1) / k_t
+
+
+@njit(inline="always")
+def tendon_energy(f_t, l_t, shape):  # type: ignore[no-untyped-def]
+    """The tendon's strain energy per (Fmax l_Ts), from its force-free length l~_0 = c2 +
+    ln(c3/c1)/k_T to l~_T: the integral of f_T, f_T/k_T - c3 (l~_T - l~_0)."""
+    k_t, c1, c2, c3 = shape
+    return f_t / k_t - c3 * (l_t - c2 - np.log(c3 / c1) / k_t)
+
+
+@njit(inline="always")
+def _elastic_velocity(d, active, beta, rhs):  # type: ignore[no-untyped-def]
+    d1, d2, d3, d4 = d
+    # active f_V(v~) + beta v~ = rhs in z = asinh(d2 v~ + d3): P z + Q sinh z = c, P, Q >= 0
+    p, q = -active * d1, -beta / d2
+    c = active * d4 + q * d3 - rhs
+    # the start is an upper bound of |z| (phi is odd, increasing, convex for z > 0: Newton from
+    # it approaches the root from outside, quadratically); asinh(w) <= ln(2 w + 1)
+    size = abs(c)
+    bound = min(size / (p + q), elementary.log(2.0 * size + q) - elementary.log(max(q, 1e-300)))
+    z = bound if c >= 0.0 else -bound
+    for _ in range(ELASTIC_NEWTON_STEPS):
+        ez = elementary.exp(z)
+        iz = 1.0 / ez
+        z -= (p * z + q * 0.5 * (ez - iz) - c) / (p + q * 0.5 * (ez + iz))
+    ez = elementary.exp(z)
+    return (0.5 * (ez - 1.0 / ez) - d3) / d2, d1 * z + d4
+
+
+@njit(inline="always")
+def fiber_velocity_elastic(kind, active, beta, rhs):  # type: ignore[no-untyped-def]
+    """(v~, f_V(v~)): the normalized lengthening velocity v~ (v/v_max) at which the fiber's
+    force equals the tendon's, for an elastic tendon, and its force-velocity factor:
+    active f_V(v~) + beta v~ = rhs, where active = mu a f_L, rhs = f_T - f_PE and f_V is De
+    Groote's curve with the published (kind 1) or OpenSim's (2) constants.
+
+    With beta = 0 it is f_V's inverse (OpenSim's explicit mode; it needs active > 0); with
+    beta > 0 (Millard et al. 2013's damped equilibrium) it exists at every activation, a = 0
+    included. Newton in z = asinh(d2 v~ + d3) from an upper bound, a fixed
+    :data:`ELASTIC_NEWTON_STEPS` (branch-free for the lanes)."""
+    if kind == 1:
+        return _elastic_velocity(DEGROOTE_FV[0], active, beta, rhs)
+    return _elastic_velocity(DEGROOTE_FV[1], active, beta, rhs)
+
+
+@njit(inline="always")
+def _tendon_residual(r, rigid, fv, damping, f_t):  # type: ignore[no-untyped-def]
+    """f_T minus the fiber's force (/Fmax) at tendon force f_T, of muscle row r."""
+    shape = (r[M_KT], r[M_TC1], r[M_TC2], r[M_TC3])
+    length = rigid + r[M_LTS] * (1.0 - tendon_length(f_t, shape))
+    ln = length / r[M_LOPT]
+    fl = force_length(r[M_FL_KIND], r[M_FL_WIDTH], ln)
+    return f_t - (r[M_A0] * fl * fv + parallel_elastic(r[M_PE_KIND], r[M_KPE], r[M_E0], ln)
+                  + damping)
+
+
+@njit()
+def tendon_equilibria(rows, q, qd):  # type: ignore[no-untyped-def]
+    """The normalized tendon force of each muscle row (N, MUSCLE_ROW) at its joint's angle q and
+    velocity qd (N,) at which the fiber's force balances the tendon's while the tendon keeps its
+    length, the whole path's velocity in the fiber (OpenSim's computeInitialFiberEquilibrium of
+    DeGrooteFregly2016Muscle), by bisection over -c3 < f_T <= 5 to the last bit; NaN where
+    that range holds no balance."""
+    out = np.empty(rows.shape[0])
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        shape = (r[M_R0], r[M_PHIMAX], r[M_ARM_C1], r[M_ARM_C2], r[M_ARM_C3], r[M_ARM_C4])
+        arm = moment_arm(r[M_ARM_KIND], shape, q[i])
+        rigid = fiber_length(r[M_ARM_KIND], r[M_DIR], shape, r[M_RHO], r[M_LOPT], r[M_QOPT],
+                             q[i])
+        v_short = r[M_DIR] * r[M_RHO] * arm * qd[i]
+        fv = force_velocity(r[M_FV_KIND], v_short, r[M_VMAX], r[M_FV_K], r[M_FV_N])
+        damping = -r[M_BETA] * v_short / r[M_VMAX]
+
+        lo, hi = -r[M_TC3] * (1.0 - 1e-12), 5.0
+        r_lo = _tendon_residual(r, rigid, fv, damping, lo)
+        r_hi = _tendon_residual(r, rigid, fv, damping, hi)
+        if not (r_lo <= 0.0 <= r_hi):
+            out[i] = np.nan
+            continue
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if mid <= lo or mid >= hi:
+                break
+            if _tendon_residual(r, rigid, fv, damping, mid) <= 0.0:
+                lo = mid
+            else:
+                hi = mid
+        out[i] = 0.5 * (lo + hi)
+    return out
+
+
 def arm_shape(row: np.ndarray) -> tuple[float, ...]:
     """The shape (:data:`ARM_SHAPE`) of a muscle's row, as :func:`moment_arm` takes it."""
     return tuple(float(row[c]) for c in ARM_SHAPE)
@@ -541,6 +681,48 @@ SIGNALS = ("stimulus", "stimulus_command", "recruitment_u", "activation_a", "fit
            "moment_arm_m", "muscle_force_n", "stimulus_saturated", "pid_error_rad")
 
 
+#: The signals of a muscle with an elastic tendon, after :data:`SIGNALS`.
+TENDON_SIGNALS = ("tendon_force_norm", "tendon_length_m", "tendon_lengthening_velocity_m_s")
+
+
+def emit_elastic_fiber(g: Any, k: int, v: str, f_t: str, mu: str, a: str, qd: str,
+                       kinds: Any) -> None:
+    """The lines of muscle k's fiber on an elastic tendon (De Groote et al. 2016, the explicit
+    form of OpenSim's DeGrooteFregly2016Muscle): from the normalized tendon force ``f_t`` (its
+    state) the tendon length, then the fiber's (``{v}len``: the rigid-tendon fiber length
+    holds the path's length l_MT - l_Ts), its velocity from the force balance
+    (:func:`fiber_velocity_elastic`) and the tendon force's rate, df_T/dt = k_T (f_T + c3)
+    v_T / l_Ts, v_T = v_MT - v_M the tendon's lengthening velocity. ``kinds``: the stages'
+    kinds where the structure fixes them (the lanes), else None."""
+
+    def mp(column: int, per: bool = False) -> str:
+        return g.muscle_par(k, column, per)
+
+    def call(stage: str, args: str) -> str:
+        at = [s for s, _, _ in STAGES].index(stage)
+        if kinds is None:
+            return f"muscle.{stage}({mp(STAGES[at][1])}, {args})"
+        return f"muscle.{kind_function(stage, kinds[at])}({args})"
+
+    fv_kind = mp(M_FV_KIND) if kinds is None else str(kinds[[s for s, _, _ in STAGES].index(
+        "force_velocity")])
+    g.line(f"{v}ft = {f_t}")
+    shape = f"({', '.join(mp(c) for c in TENDON_SHAPE)})"
+    g.line(f"{v}lt = {mp(M_LTS)} * muscle.tendon_length({v}ft, {shape})")
+    g.line(f"{v}len = {v}len + {mp(M_LTS)} - {v}lt")
+    g.line(f"{v}ln = {v}len * {mp(M_LOPT, per=True)}")
+    g.line(f"{v}fl = {call('force_length', f'{mp(M_FL_WIDTH)}, {v}ln')}")
+    g.line(f"{v}fpe = {call('parallel_elastic', f'{mp(M_KPE)}, {mp(M_E0)}, {v}ln')}")
+    g.line(f"{v}vn, {v}fv = muscle.fiber_velocity_elastic({fv_kind}, {mu} * {a} * {v}fl, "
+           f"{mp(M_BETA)}, {v}ft - {v}fpe)")
+    g.line(f"{v}vs = -{v}vn * {mp(M_VMAX)}")
+    # the path lengthens at -direction rho r qd; what the fiber does not take, the tendon does
+    g.line(f"{v}vt = {v}vs - {mp(M_DIR)} * {mp(M_RHO)} * {v}arm * {qd}")
+    g.line(f"{v}force = {mp(M_FMAX)} * {v}ft")
+    g.line(f"{v}dft = {mp(M_KT)} * ({v}ft + {mp(M_TC3)}) * {v}vt * "
+           f"{mp(M_LTS, per=True)}")
+
+
 class Muscles(Term):
     """Every stimulated muscle of a model, one parameter and stimulation row each.
 
@@ -562,17 +744,21 @@ class Muscles(Term):
                             "stimulation": {"profile": "ramp", "amplitude": 0.5, "rise_s": 0.5}}]}
 
     def present(self, rows: np.ndarray) -> Any:
-        """Every muscle row is a muscle (its index is its place in the compiled tables)."""
-        joints = []
+        """Every muscle row is a muscle (its index is its place in the compiled tables): its
+        entry (joint, tendon kind), which every variant of a batch shares."""
+        entries = []
         for k in range(rows.shape[1]):
-            where = set(rows[:, k, M_JOINT].astype(int).tolist())
-            if len(where) > 1:
-                raise ValueError(f"a batch's muscle {k} spans one joint; got joints {sorted(where)}")
-            joints.append(where.pop())
-        return tuple(joints) or None
+            entry = []
+            for column, what in ((M_JOINT, "joint"), (M_TENDON_KIND, "tendon")):
+                values = set(rows[:, k, column].astype(int).tolist())
+                if len(values) > 1:
+                    raise ValueError(f"a batch's muscle {k} spans one {what}; got {sorted(values)}")
+                entry.append(values.pop())
+            entries.append((entry[0], int(entry[1] != 0)))  # the elastic tendons share code
+        return tuple(entries) or None
 
     def lane_key(self, key: Any, rows: np.ndarray) -> Any:
-        """Each muscle's joint with its kinds (of every stage in :data:`STAGES`, then whether
+        """Each muscle's entry with its kinds (of every stage in :data:`STAGES`, then whether
         it fatigues and its stimulus profile), where every variant has the same: a loop over
         lanes cannot call a curve per lane, and computes every branch it selects from. Else
         ``key`` (no lanes form). ``rows``: (N, m, MUSCLE_ROW + STIM_ROW), each muscle's row
@@ -581,25 +767,39 @@ class Muscles(Term):
         kinds = rows[:, :, columns]
         if not np.all(kinds == kinds[:1]):
             return key
-        return tuple((j, tuple(int(v) for v in kinds[0, k])) for k, j in enumerate(key))
+        return tuple((j, t, tuple(int(v) for v in kinds[0, k])) for k, (j, t) in enumerate(key))
 
     def has_lanes(self, key: Any) -> bool:
-        return all(isinstance(entry, tuple) for entry in key)
+        return all(len(entry) == 3 for entry in key)
 
     def tag(self, key: Any) -> str:
-        return "".join(str(e + 1) if isinstance(e, int) else f"{e[0] + 1}k{''.join(map(str, e[1]))}"
-                       for e in key)
+        return "".join(f"{e[0] + 1}" + (f"t{e[1]}" if e[1] else "")
+                       + (f"k{''.join(map(str, e[2]))}" if len(e) == 3 else "") for e in key)
 
     def states(self, key: Any) -> tuple[State, ...]:
-        return tuple(s for k in range(len(key)) for s in (
+        """Per muscle its activation, fitness and PID integral, and with an elastic tendon its
+        normalized tendon force (initially in equilibrium: :func:`tendon_equilibrium`)."""
+        return tuple(s for k, entry in enumerate(key) for s in (
             State(f"muscle{k}_activation", "", 0.0), State(f"muscle{k}_fitness", "", 1.0),
-            State(f"muscle{k}_pid_integral_rad_times_s", "rad s", 0.0)))
+            State(f"muscle{k}_pid_integral_rad_times_s", "rad s", 0.0))
+            + ((State(f"muscle{k}_tendon_force_norm", "", 0.0),) if entry[1] else ()))
+
+    @staticmethod
+    def _offsets(key: Any) -> list[int]:
+        """The index of each muscle's first own state."""
+        offsets, at = [], 0
+        for entry in key:
+            offsets.append(at)
+            at += 4 if entry[1] else 3
+        return offsets
 
     def emit(self, g: Any, key: Any) -> None:
         names = [s for s, _, _ in STAGES]
+        offsets = self._offsets(key)
         for k, entry in enumerate(key):
-            j, kinds = (entry, None) if isinstance(entry, int) else entry
-            a, mu, e = (g.state(self, 3 * k + i) for i in range(3))
+            j, tendon, kinds = entry if len(entry) == 3 else (*entry, None)
+            first = offsets[k]
+            a, mu, e = (g.state(self, first + i) for i in range(3))
             q, qd = g.q(j), g.qd(j)
             v = f"mus{k}_"  # this muscle's locals
 
@@ -646,30 +846,83 @@ class Muscles(Term):
             g.line(f"{v}arm = {call('moment_arm', f'{shape}, {q}')}")
             length = f"{mp(M_DIR)}, {shape}, {mp(M_RHO, M_LOPT, M_QOPT)}, {q}"
             g.line(f"{v}len = {call('fiber_length', length)}")
-            g.line(f"{v}ln = {v}len * {g.muscle_par(k, M_LOPT, per=True)}")
-            g.line(f"{v}vs = {mp(M_DIR)} * {mp(M_RHO)} * {v}arm * {qd}")
-            g.line(f"{v}fl = {call('force_length', f'{mp(M_FL_WIDTH)}, {v}ln')}")
-            g.line(f"{v}fv = {call('force_velocity', f'{v}vs, {mp(M_VMAX, M_FV_K, M_FV_N)}')}")
-            g.line(f"{v}fpe = {call('parallel_elastic', f'{mp(M_KPE, M_E0)}, {v}ln')}")
-            g.line(f"{v}force = {mp(M_FMAX)} * ({mu} * {a} * {v}fl * {v}fv + {v}fpe)")
+            if tendon:
+                emit_elastic_fiber(g, k, v, g.state(self, first + 3), mu, a, qd, kinds)
+                g.rate(self, first + 3, f"{v}dft")
+            else:
+                g.line(f"{v}ln = {v}len * {g.muscle_par(k, M_LOPT, per=True)}")
+                g.line(f"{v}vs = {mp(M_DIR)} * {mp(M_RHO)} * {v}arm * {qd}")
+                g.line(f"{v}fl = {call('force_length', f'{mp(M_FL_WIDTH)}, {v}ln')}")
+                g.line(f"{v}fv = {call('force_velocity', f'{v}vs, {mp(M_VMAX, M_FV_K, M_FV_N)}')}")
+                g.line(f"{v}fpe = {call('parallel_elastic', f'{mp(M_KPE, M_E0)}, {v}ln')}")
+                # fiber damping beta v~ (Millard et al. 2013), v~ the lengthening velocity / v_max
+                damping = (f"{mp(M_BETA)} * {v}vs * {g.muscle_par(k, M_VMAX, per=True)}")
+                g.line(f"{v}force = {mp(M_FMAX)} * ({mu} * {a} * {v}fl * {v}fv + {v}fpe"
+                       f" - {damping})")
             g.line(f"{v}tm = {mp(M_DIR)} * {v}force * {v}arm")
-            g.rate(self, 3 * k, f"{v}da")
+            g.rate(self, first, f"{v}da")
             # literal zeros where the kinds fix them: the lanes then leave those states alone
             still_fitness = kinds is not None and not kinds[-2]
             still_integral = kinds is not None and kinds[-1] != STIM_PID
-            g.rate(self, 3 * k + 1, "0.0" if still_fitness else f"{v}dmu")
-            g.rate(self, 3 * k + 2, "0.0" if still_integral else f"{v}dpid")
+            g.rate(self, first + 1, "0.0" if still_fitness else f"{v}dmu")
+            g.rate(self, first + 2, "0.0" if still_integral else f"{v}dpid")
             g.torque(j, f"{v}tm")
-            g.power(self, f"{v}tm * {qd}")
+            # the joint's power, and with an elastic tendon the tendon's (its strain energy is
+            # stored, :meth:`stored_energy`): the work of the fiber
+            g.power(self, f"{v}tm * {qd}" + (f" + {v}force * {v}vt" if tendon else ""))
             values = [f"{v}stim", f"{v}cmd", f"{v}u", a, mu] + [
                 v + name for name in ("len", "ln", "vs", "fl", "fv", "fpe", "arm", "force")] + [
                 f"1.0 if {v}stim != {v}cmd else 0.0", f"{v}err"]
             for name, value in zip(SIGNALS, values, strict=True):
                 g.signal(k, name, value, scope="muscle")
-        joints = [e if isinstance(e, int) else e[0] for e in key]
+            if tendon:
+                for name, value in zip(TENDON_SIGNALS, (f"{v}ft", f"{v}lt", f"{v}vt"),
+                                       strict=True):
+                    g.signal(k, name, value, scope="muscle")
+        joints = [e[0] for e in key]
         for j in sorted(set(joints)):
             g.signal(j, "muscle_torque_n_m",
                      " + ".join(f"mus{k}_tm" for k, i in enumerate(joints) if i == j))
+
+    def check_run(self, rows: np.ndarray, joints: tuple[str, ...], solver: str,
+                  dt: float) -> None:
+        """Refuse an elastic tendon too stiff for a fixed step: ``rows`` (N, m, MUSCLE_ROW),
+        ``joints`` here the muscles' names. Relaxed (a = 0, f_T ~ 0), the tendon force's rate
+        falls by lambda = k_T c3 v_max / (l_Ts beta) per unit of force, the fastest it falls at
+        rest; the step must keep lambda dt within the method's stability interval."""
+        from limbsim.errors import InputError
+        from limbsim.physics.methods import STABLE_LAMBDA_DT
+
+        limit = STABLE_LAMBDA_DT.get(solver)
+        if limit is None:
+            return
+        for k, name in enumerate(joints):
+            r = rows[:, k, :]
+            elastic = (r[:, M_TENDON_KIND] != 0) & (r[:, M_BETA] > 0.0)
+            if not elastic.any():
+                continue
+            rate = r[:, M_KT] * r[:, M_TC3] * r[:, M_VMAX] / r[:, M_LTS]  # times beta: lambda
+            need = np.where(elastic, rate * dt / limit, 0.0)
+            worst = int(np.argmax(need - r[:, M_BETA]))
+            if need[worst] > r[worst, M_BETA]:
+                raise InputError(
+                    f"{name}.fiber_damping", float(r[worst, M_BETA]),
+                    f">= {need[worst]:.3g} with this elastic tendon at dt = {dt:g} s ({solver})",
+                    f"or a step of at most {limit * r[worst, M_BETA] / rate[worst]:.3g} s: "
+                    "the relaxed tendon's force would oscillate and diverge")
+
+    def stored_energy(self, g: Any, key: Any) -> list[str]:
+        """The strain energy of each elastic tendon, Fmax l_Ts times the integral of f_T."""
+        offsets = self._offsets(key)
+        out = []
+        for k, entry in enumerate(key):
+            if entry[1]:
+                f_t = g.state(self, offsets[k] + 3)
+                shape = f"({', '.join(g.muscle_par(k, c) for c in TENDON_SHAPE)})"
+                out.append(f"{g.muscle_par(k, M_FMAX)} * {g.muscle_par(k, M_LTS)} * "
+                           f"muscle.tendon_energy({f_t}, muscle.tendon_length({f_t}, {shape}), "
+                           f"{shape})")
+        return out
 
     def keeps(self, signal: str, row: np.ndarray) -> bool:
         """``row`` is the muscle's stimulation row here: the PID error is a closed loop's."""
