@@ -22,7 +22,9 @@ Cases (issues 3, 4 and 7):
   ``mujoco.rollout`` takes no Python callback);
 - knee-extension: 10 s at 1 ms with muscle, activation and passive moments;
 - knee batches: 10,000 knee-pendulum variants x 1 s (per core, against the single step) and
-  10,000 knee-extension variants with the muscle in the vector lanes (against the pendulum's);
+  10,000 knee-extension variants with the muscle in the vector lanes (against the pendulum's),
+  and with its muscle as a De Groote muscle on an elastic tendon (against the same on a rigid
+  one: the cost of the tendon's state and of the fiber's Newton solve);
 - knee-pendulum: limbsim against MuJoCo (passive moment in a callback);
 - optimize: ``limbsim optimize knee-reach-hold`` (50 knots, 6 s at 1 ms; issue #20): the
   search's wall time, and one of its Jacobians (51 runs) through a padded block of lanes against
@@ -70,6 +72,8 @@ TARGETS = (("arm vs mujoco.rollout", "arm", "ratio_rollout_over_limbsim", None, 
             "ns_per_sim_step_per_core", ("knee-pendulum", "limbsim_ns_per_step"), 0.3, "max"),
            ("knee-extension batch / knee-pendulum batch", "knee-extension-batch",
             "ns_per_sim_step", ("knee-pendulum-batch", "ns_per_sim_step"), 2.0, "max"),
+           ("elastic-tendon batch / rigid De Groote batch", "knee-extension-elastic-batch",
+            "ns_per_sim_step", ("knee-extension-degroote-batch", "ns_per_sim_step"), 2.5, "max"),
            ("knee extension 10 s / knee-pendulum 10 s", "knee-extension", "limbsim_10s_ms",
             ("knee-pendulum", "limbsim_10s_ms"), 2.5, "max"),
            ("knee reach-hold optimised (50 knots), s", "optimize-reach-hold", "search_s", None,
@@ -334,17 +338,23 @@ def bench_knee_batch(report: dict[str, Any]) -> None:
     """10,000 knee-pendulum variants (body mass 60..90 kg) x 1 s on every core, against the
     single run of bench_knee (issue #18): the cost of a step per core; and 10,000 variants of
     the knee extension with its muscle (Fmax 800..1600 N as well), against the pendulum batch
-    (issue #17). The two batches alternate, each timing the best of its runs."""
+    (issue #17), also with a De Groote muscle on a rigid and on an elastic tendon. The batches
+    alternate, each timing the best of its runs."""
+    import limbsim
     from limbsim.physics.terms.muscle import M_FMAX
     from limbsim.sim.batch import Batch
 
     n, steps = 10_000, 1000
     mass = np.linspace(60.0, 90.0, n)
     pendulum = Batch.from_scenario("knee-pendulum")
-    extension = Batch.from_scenario("knee-extension")
-    runs = {"knee-pendulum-batch": lambda: pendulum.run(n, duration=1.0, mass_kg=mass),
-            "knee-extension-batch": lambda: extension.run(
-                n, duration=1.0, mass_kg=mass, muscle={M_FMAX: np.linspace(800.0, 1600.0, n)})}
+    fmax = {M_FMAX: np.linspace(800.0, 1600.0, n)}
+    degroote = ["muscle.model=degroote-fregly-2016", "muscle.force_length=degroote-fregly-2016"]
+    extensions = {"knee-extension-batch": [], "knee-extension-degroote-batch": degroote,
+                  "knee-extension-elastic-batch": degroote + ["muscle.tendon=degroote-fregly-2016"]}
+    runs = {"knee-pendulum-batch": lambda: pendulum.run(n, duration=1.0, mass_kg=mass)}
+    for case, over in extensions.items():
+        b = Batch.from_scenario(limbsim.load_scenario("knee-extension", over))
+        runs[case] = lambda b=b: b.run(n, duration=1.0, mass_kg=mass, muscle=fmax)
     best = dict.fromkeys(runs, np.inf)
     for _ in range(REPEATS):
         for case, run in runs.items():

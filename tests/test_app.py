@@ -980,12 +980,15 @@ def test_a_cancelled_optimisation_ends_with_its_best_point(client: TestClient) -
 
 def test_the_page_offers_every_moment_arm_it_can_edit() -> None:
     """form.js lists the moment-arm kinds and named curves by hand: they are limbsim's, all but
-    the polynomial (whose coefficient list the page does not edit)."""
+    the polynomial (whose coefficient list the page does not edit); and the tendon kinds."""
     from limbsim.model.muscles import ARM_PRESETS
-    from limbsim.physics.terms.muscle import ARM_KINDS
+    from limbsim.physics.terms.muscle import ARM_KINDS, TENDON_KINDS
 
     text = (WEB / "form.js").read_text(encoding="utf-8")
     listed = re.search(r"const MOMENT_ARMS = \[([^\]]*)\]", text)
     assert listed is not None
     names = re.findall(r'"([^"]+)"', listed.group(1))
     assert names == [k for k in ARM_KINDS if k != "polynomial"] + list(ARM_PRESETS)
+    tendons = re.search(r"const TENDONS = \[([^\]]*)\]", text)
+    assert tendons is not None
+    assert tuple(re.findall(r'"([^"]+)"', tendons.group(1))) == TENDON_KINDS

@@ -134,9 +134,12 @@ def set_field(driver: Any, key: str, text: str) -> None:
 
 
 def run_count_after(driver: Any, action: Callable[[], None]) -> int:
+    """The run count once ``action``'s run has come back: a run of a structure no run has
+    compiled yet (a third muscle, say) waits for its kernels, a minute or more on a cold cache."""
     before = state(driver, "runCount")
     action()
-    return int(wait_for(lambda: (n := state(driver, "runCount")) > before and n, what="a new run"))
+    return int(wait_for(lambda: (n := state(driver, "runCount")) > before and n, timeout=300.0,
+                        what="a new run"))
 
 
 def console_errors(driver: Any) -> list[dict[str, Any]]:

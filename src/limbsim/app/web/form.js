@@ -68,6 +68,8 @@ export const MUSCLE_MODELS = ["course", "degroote-2016", "degroote-fregly-2016"]
 const MOMENT_ARMS = ["constant", "geyer", "delp-1990-vasti", "delp-1990-rectus-femoris",
   "delp-1990-biceps-femoris", "holzbaur-2005-biceps", "holzbaur-2005-triceps"];
 const RECRUITMENTS = ["tanh", "linear"];
+// limbsim.physics.terms.muscle.TENDON_KINDS (an elastic one needs a De Groote model)
+const TENDONS = ["rigid", "degroote-2016", "degroote-fregly-2016"];
 
 const MUSCLE_NUMBER_FIELDS = [
   ["fmax_n", "Fmax (N)", "maximum isometric force (course 1800 N)"],
@@ -75,6 +77,8 @@ const MUSCLE_NUMBER_FIELDS = [
   ["optimal_angle_deg", "Optimum (deg)", "joint angle where the fiber is at l_opt"],
   ["moment_arm_m", "Moment arm (m)", "r0; empty = the moment-arm model's default (0.04 m constant)"],
   ["initial_activation", "a(0)", "activation at t = 0, 0 to 1"],
+  ["tendon_slack_length_m", "l_Ts (m)", "tendon slack length (elastic tendon; default 0.136 m)"],
+  ["fiber_damping", "Fiber damping", "beta, Fmax per v_max; empty = 0.1 elastic, 0 rigid"],
   ["fv_curvature", "f_V curvature", "K of the concentric hyperbola (course model, 2.5)"],
   ["t_rise_s", "t_r (s)", "activation time constant; empty = the model's"],
   ["t_fall_s", "t_f (s)", "deactivation time constant; empty = the model's"],
@@ -255,6 +259,8 @@ export function buildMuscleList(form, muscles, joints) {
       selectField(`${base}.moment_arm`, "Moment arm", MOMENT_ARMS,
         "constant, Geyer's r(q) or a published curve (leave r0 empty)"),
       selectField(`${base}.recruitment`, "Recruitment", RECRUITMENTS, "stimulus -> recruitment curve"),
+      selectField(`${base}.tendon`, "Tendon", TENDONS,
+        "rigid, or elastic (De Groote 2016 published or OpenSim's curve; a De Groote model)"),
       ...MUSCLE_NUMBER_FIELDS.map(([key, label, title]) => numberField(`${base}.${key}`, label, title)),
     ];
     const box = group(`Muscle ${k + 1}: ${muscle.name || "(unnamed)"}`, fields, { active: true, columns: 3 });

@@ -144,9 +144,10 @@ TENDON_KINDS = ("rigid", "degroote-2016", "degroote-fregly-2016")
 #: (l~_T - 1)) - 1), zero at l~_T = 1). k_T follows from the strain at Fmax
 #: (:func:`tendon_stiffness`).
 DEGROOTE_TENDON = {1: (0.2, 0.995, 0.25), 2: (0.2, 1.0, 0.2)}
-#: Newton steps of the fiber velocity of an elastic tendon (:func:`fiber_velocity_elastic`):
-#: from an upper bound they reach the root to 1e-15 in 6 over |c| < 1e5 and 1e-8 < P, Q < 1.
-ELASTIC_NEWTON_STEPS = 8
+#: Newton steps of the fiber velocity of an elastic tendon (:func:`fiber_velocity_elastic`,
+#: written out there): from an upper bound they reach the root to 1.4e-15 (relative) over
+#: 200,000 random |c| < 1e5, 1e-8 < P < 1, 1e-6 < Q < 0.3 (5 steps: 1.6e-8).
+ELASTIC_NEWTON_STEPS = 6
 RECRUITMENT_KINDS = ("tanh", "linear")
 STIM_KINDS = ("none", "step", "ramp", "trapezoid", "csv", "pid")
 STIM_NONE, STIM_STEP, STIM_RAMP, STIM_TRAPEZOID, STIM_CSV, STIM_PID = range(6)
@@ -484,6 +485,14 @@ def tendon_energy(f_t, l_t, shape):  # type: ignore[no-untyped-def]
 
 
 @njit(inline="always")
+def _newton_step(z, p, q, c):  # type: ignore[no-untyped-def]
+    """One Newton step on P z + Q sinh z = c."""
+    ez = elementary.exp(z)
+    iz = 1.0 / ez
+    return z - (p * z + q * 0.5 * (ez - iz) - c) / (p + q * 0.5 * (ez + iz))
+
+
+@njit(inline="always")
 def _elastic_velocity(d, active, beta, rhs):  # type: ignore[no-untyped-def]
     d1, d2, d3, d4 = d
     # active f_V(v~) + beta v~ = rhs in z = asinh(d2 v~ + d3): P z + Q sinh z = c, P, Q >= 0
@@ -494,10 +503,14 @@ def _elastic_velocity(d, active, beta, rhs):  # type: ignore[no-untyped-def]
     size = abs(c)
     bound = min(size / (p + q), elementary.log(2.0 * size + q) - elementary.log(max(q, 1e-300)))
     z = bound if c >= 0.0 else -bound
-    for _ in range(ELASTIC_NEWTON_STEPS):
-        ez = elementary.exp(z)
-        iz = 1.0 / ez
-        z -= (p * z + q * 0.5 * (ez - iz) - c) / (p + q * 0.5 * (ez + iz))
+    # written out, not a loop: a loop inside the loop over lanes keeps that one from vectorizing
+    # (measured: 750 ns per sim-step in a 10,000-variant batch, as the scalar kernel)
+    z = _newton_step(z, p, q, c)
+    z = _newton_step(z, p, q, c)
+    z = _newton_step(z, p, q, c)
+    z = _newton_step(z, p, q, c)
+    z = _newton_step(z, p, q, c)
+    z = _newton_step(z, p, q, c)
     ez = elementary.exp(z)
     return (0.5 * (ez - 1.0 / ez) - d3) / d2, d1 * z + d4
 
