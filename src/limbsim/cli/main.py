@@ -457,6 +457,106 @@ def _run_fit(args: argparse.Namespace) -> int:
     return cli_run(args, *read_trace_of(args))
 
 
+# --------------------------------------------------------------------------------------------
+# limbsim inverse (limbsim.analysis.inverse)
+# --------------------------------------------------------------------------------------------
+def _add_inverse_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="MOTION",
+                   help="the joint angles against time: CSV/TSV with any delimiter or an "
+                        "OpenSim .mot/.sto, one column per joint (<joint>_deg, <joint>, or "
+                        "named by --column), in degrees unless the header or --unit says rad")
+    model = p.add_mutually_exclusive_group(required=True)
+    model.add_argument("--scenario", default=None, metavar="NAME|FILE",
+                       help="the model, subject and passive joint moments of a scenario "
+                            "(built-in name or TOML file)")
+    model.add_argument("--model", default=None, choices=("knee", "arm", "leg"),
+                       help="a rigid-body model of the subject given by --height and --mass "
+                            "(no passive moments)")
+    p.add_argument("--height", type=float, default=None, metavar="M",
+                   help="with --model: body height in metres")
+    p.add_argument("--mass", type=float, default=None, metavar="KG",
+                   help="with --model: body mass in kilograms")
+    p.add_argument("--segments", default="winter", metavar="TABLE",
+                   help=f"with --model: anthropometric table ({_table_names()}; default winter)")
+    p.add_argument("--gravity", type=float, default=9.81, metavar="G",
+                   help="with --model: gravitational acceleration, m/s^2 (default 9.81)")
+    p.add_argument("--column", action="append", default=[], metavar="JOINT=NAME|N",
+                   help="the column of a joint's angle (repeat per joint)")
+    p.add_argument("--time-column", default=None, metavar="NAME|N",
+                   help="the time column (default: the column named time, time_s, ...)")
+    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+                   help="the sampling rate of a file without a time column")
+    p.add_argument("--unit", choices=("deg", "rad"), default=None,
+                   help="the angles' unit (default: a .mot/.sto's inDegrees, else the column "
+                        "name's, else deg)")
+    p.add_argument("--lowpass", type=float, default=None, metavar="HZ",
+                   help="low-pass the angles first: zero-lag 4th-order Butterworth at HZ "
+                        "(default: none, as OpenSim's tool; measured kinematics want ~6 Hz)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output directory (created): inverse.csv and inverse.png")
+    p.add_argument("--no-figures", action="store_true", help="write inverse.csv only")
+
+
+def _run_inverse(args: argparse.Namespace) -> int:
+    """``limbsim inverse``: the joint moments a motion needs, split into its parts."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from limbsim.analysis.inverse import PARTS, inverse_dynamics_of_samples
+    from limbsim.io.readers import read_angles
+    from limbsim.model.chain import build_chain
+    from limbsim.model.subject import Subject
+
+    if args.scenario is not None:
+        from limbsim.model.scenario import load_scenario
+        from limbsim.sim.simulation import scenario_model
+
+        sc = load_scenario(args.scenario)
+        if sc.model not in ("knee", "arm", "leg"):
+            raise InputError("--scenario", args.scenario, "a scenario of the knee, arm or leg",
+                             f"its model is {sc.model}")
+        chain, forces = scenario_model(sc)
+        terms = {"passive": forces["passive"]}
+        title = f"{args.scenario}: its passive moments included"
+    else:
+        for option, value in (("--height", args.height), ("--mass", args.mass)):
+            if value is None:
+                raise InputError(option, None, "a value with --model",
+                                 "or take the model and subject from --scenario")
+        chain = build_chain(args.model, Subject(args.mass, args.height), args.segments,
+                            args.gravity)
+        terms = {}
+        title = f"{args.model}, {args.mass:g} kg, {args.height:g} m ({args.segments}): rigid bodies"
+    columns: dict[str, str | int] = {}
+    for item in args.column:
+        joint, sep, name = item.partition("=")
+        if not sep or not name:
+            raise InputError("--column", item, "JOINT=NAME or JOINT=N")
+        columns[joint] = int(name) if name.isdigit() else name
+    t, angles = read_angles(args.file, chain.joints, columns, time_column=args.time_column,
+                            rate_hz=args.rate, unit=args.unit, field="MOTION")
+    cols = inverse_dynamics_of_samples(chain, t, np.radians(angles), joint_terms=terms,
+                                       lowpass_hz=args.lowpass)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = list(cols)
+    table = np.column_stack([cols[n] for n in names])
+    np.savetxt(out / "inverse.csv", table, delimiter=",", header=",".join(names), comments="",
+               fmt="%.17g")
+    print(f"wrote {out / 'inverse.csv'}")
+    if not args.no_figures:
+        from limbsim.views.inverse import inverse_figure
+
+        print(f"wrote {inverse_figure(cols, chain.joints, out / 'inverse.png', title)}")
+    print(f"{'joint':10s} {'peak |moment|':>14s} " + " ".join(f"{'peak ' + p:>14s}" for p in PARTS)
+          + "  (N m)")
+    for joint in chain.joints:
+        peaks = [np.abs(cols[f"{joint}_{k}_n_m"]).max() for k in ("moment", *PARTS)]
+        print(f"{joint:10s} " + " ".join(f"{v:14.4g}" for v in peaks))
+    return 0
+
+
 def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("spec", metavar="SPEC.toml",
                    help="the sweep: a base scenario, a [grid] and/or random [sample.<key>] "
@@ -620,6 +720,19 @@ COMMANDS: tuple[Command, ...] = (
                      "fitted scenario TOML, the trace CSV and an overlay figure."),
         add_arguments=_add_fit_arguments,
         run=_run_fit,
+    ),
+    Command(
+        name="inverse",
+        help="the joint moments a measured or prescribed motion needs (inverse dynamics)",
+        description=("limbsim inverse MOTION --scenario NAME (or --model KIND --height M --mass "
+                     "KG): spline the joint angles (quintic, through every sample; --lowpass to "
+                     "filter first), differentiate, and write DIR/inverse.csv: time_s, "
+                     "<joint>_moment_n_m (what muscles or actuators must add to the passive "
+                     "moments), then <joint>_inertial_n_m, <joint>_gravity_n_m and "
+                     "<joint>_passive_n_m; and inverse.png. Equations in "
+                     "limbsim.analysis.inverse."),
+        add_arguments=_add_inverse_arguments,
+        run=_run_inverse,
     ),
     Command(
         name="warmup",

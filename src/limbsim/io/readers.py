@@ -55,7 +55,7 @@ import csv
 import math
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -327,23 +327,68 @@ def read_angle(path: str | os.PathLike[str], angle_column: str | int | None = No
             else _default_angle(table, time_name))
     if name == time_name:
         raise InputError(table.where(name), name, "an angle column other than the time column")
-    unit_from = "unit"
-    if unit is None:
-        if table.in_degrees is not None:
-            unit, unit_from = ("deg" if table.in_degrees else "rad"), "inDegrees"
-        elif (named := table.unit(name)) is not None:
-            unit, unit_from = named, "column name"
-        elif table.storage:
-            raise InputError(table.where("inDegrees"), None, "inDegrees=yes or no in the header, "
-                             "or the unit given: unit='deg' or 'rad' (--unit deg|rad)",
-                             "an OpenSim file without inDegrees leaves the angles' unit unknown")
-        else:
-            unit, unit_from = "deg", "default"
+    unit, unit_from = _angle_unit(table, name, unit)
     values = table.values(name)
     if flexion_negative:
         values = -values
     angle = values if unit == "deg" else values * (180.0 / math.pi)
     return AngleTrace(table.path, time_s, angle, values, unit, unit_from, time_name, name)
+
+
+def read_angles(path: str | os.PathLike[str], joints: Sequence[str],
+                columns: Mapping[str, str | int] | None = None, *,
+                time_column: str | int | None = None, rate_hz: float | None = None,
+                unit: str | None = None, field: str = "path") -> tuple[Array, Array]:
+    """Read one angle column per joint against time: (time_s, angles (N, len(joints)) in deg).
+
+    ``columns`` maps a joint to its column (name or number from 1); a joint not in it takes the
+    column named ``<joint>_deg``, ``<joint>`` (an OpenSim coordinate of limbsim's exported
+    model) or ``/jointset/<joint>/<joint>/value`` (limbsim's ``.sto``). ``unit`` as for
+    :func:`read_angle`, for every column; ``path``, ``time_column``, ``rate_hz``, ``field`` as
+    for :func:`read_trajectory`."""
+    if unit is not None and unit not in ("deg", "rad"):
+        raise InputError("unit (--unit)", unit, "deg or rad")
+    table = read_table(path, field=field)
+    time_name, time_s = _time(table, time_column, rate_hz)
+    extra = sorted(set(columns or {}) - set(joints))
+    if extra:
+        raise InputError("columns (--column)", extra[0], "a joint of the model: "
+                         + ", ".join(joints))
+    angles = np.empty((time_s.shape[0], len(joints)))
+    for j, joint in enumerate(joints):
+        if columns and joint in columns:
+            name = table.column(columns[joint], f"{joint} column")
+        else:
+            found = [n for n in (f"{joint}_deg", joint, f"/jointset/{joint}/{joint}/value")
+                     if n in table.names]
+            if not found:
+                raise InputError(table.where(), f"no column for the {joint}",
+                                 f"a column {joint}_deg or {joint}, or one named by "
+                                 f"--column {joint}=NAME; columns: {_listing(table.names)}")
+            name = found[0]
+        if name == time_name:
+            raise InputError(table.where(name), name, "an angle column other than the time column")
+        joint_unit, _ = _angle_unit(table, name, unit)
+        values = table.values(name)
+        angles[:, j] = values if joint_unit == "deg" else values * (180.0 / math.pi)
+    return time_s, angles
+
+
+def _angle_unit(table: Table, name: str, unit: str | None) -> tuple[str, str]:
+    """The unit of angle column ``name`` and where it came from: ``unit`` if given, else the
+    OpenSim header's ``inDegrees``, else the column's name, else deg (an OpenSim file without
+    ``inDegrees`` whose column name has no unit is refused)."""
+    if unit is not None:
+        return unit, "unit"
+    if table.in_degrees is not None:
+        return ("deg" if table.in_degrees else "rad"), "inDegrees"
+    if (named := table.unit(name)) is not None:
+        return named, "column name"
+    if table.storage:
+        raise InputError(table.where("inDegrees"), None, "inDegrees=yes or no in the header, "
+                         "or the unit given: unit='deg' or 'rad' (--unit deg|rad)",
+                         "an OpenSim file without inDegrees leaves the angles' unit unknown")
+    return "deg", "default"
 
 
 # -- parsing --------------------------------------------------------------------------------
