@@ -229,6 +229,45 @@ def test_mjcf_carries_elastic_parameters_and_damping():
     assert chain_to_mjcf(chain).find("<custom") == -1
 
 
+@pytest.mark.skipif(not hasattr(mujoco, "set_mjcb_passive"),
+                    reason="this MuJoCo binding cannot install an mjcb_passive callback")
+def test_export_warns_loudly_where_mujoco_needs_the_callback(tmp_path, capsys):
+    """limbsim export knee-pendulum --out kp.xml: the warning opens the file and goes to stderr,
+    naming the joint; measured here, MuJoCo alone reaches 122.4 deg at 2 s, and with the
+    callback 56.68 deg, limbsim's to 1e-8 deg."""
+    import limbsim
+    from limbsim.cli.main import main
+    from limbsim.io.export.mjcf import installed_passive_callback
+    from limbsim.model.scenario import load_scenario
+    from limbsim.sim.simulation import scenario_model
+
+    path = tmp_path / "kp.xml"
+    assert main(["export", "knee-pendulum", "--out", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert "WARNING: MuJoCo alone simulates this model WITHOUT the passive elastic moments of " \
+           "knee" in err
+    first = ET.fromstring(path.read_text(encoding="utf-8"),
+                          parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))[0]
+    assert first.tag is ET.Comment and first.text.strip().startswith("WARNING") and "knee" in (
+        first.text)
+    model = mujoco.MjModel.from_xml_path(str(path))
+    chain, forces = scenario_model(load_scenario("knee-pendulum"))
+    final = []
+    for callback in (None, mujoco_passive_callback(chain, forces["passive"])):
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        with installed_passive_callback(callback):
+            for _ in range(round(2.0 / model.opt.timestep)):
+                mujoco.mj_step(model, data)
+        final.append(math.degrees(data.qpos[0]))
+    ours = limbsim.run("knee-pendulum", ["simulation.duration_s=2"])["knee_deg"][-1]
+    assert final[1] == pytest.approx(ours, abs=1e-8)
+    assert abs(final[0] - ours) > 60.0
+    assert main(["export", "arm", "--height", "1.72", "--mass", "70",
+                 "--out", str(tmp_path / "arm.xml")]) == 0
+    assert "WARNING" not in capsys.readouterr().err  # no elastic moment, no callback needed
+
+
 @pytest.mark.parametrize(("kwargs", "field"), [({"timestep": 0.0}, "timestep"),
                                                ({"timestep": math.nan}, "timestep"),
                                                ({"integrator": "rk4"}, "integrator")])

@@ -90,12 +90,16 @@ class ExportReport:
     not_exported
         One line per scenario element the format cannot express (PD control, muscle,
         stimulation, coupled passive moments); empty for a bare model.
+    needs_callback
+        MJCF: the joints whose passive elastic moments MuJoCo applies only through limbsim's
+        ``mjcb_passive`` callback (:func:`limbsim.io.export.mjcf.callback_warning`).
     """
 
     path: Path
     fmt: str
     model: str
     not_exported: tuple[str, ...] = field(default_factory=tuple)
+    needs_callback: tuple[str, ...] = ()
 
 
 def infer_format(fmt: str | None, out: str | Path) -> str:
@@ -163,7 +167,13 @@ def export_file(target: str, fmt: str | None, out: str | Path, *, height_m: floa
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text, encoding="utf-8")
-    return ExportReport(path=path, fmt=fmt, model=source.kind, not_exported=tuple(notes))
+    needs_callback: tuple[str, ...] = ()
+    if fmt == "mjcf" and source.kind != "knee-spherical":
+        from limbsim.io.export.mjcf import elastic_joints
+
+        needs_callback = elastic_joints(source.model, source.passive)
+    return ExportReport(path=path, fmt=fmt, model=source.kind, not_exported=tuple(notes),
+                        needs_callback=needs_callback)
 
 
 @dataclass(frozen=True)
@@ -389,4 +399,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {report.path} ({kind} of the {what})")
     for note in report.not_exported:
         print(f"not exported (no equivalent in the {report.fmt} format): {note}", file=sys.stderr)
+    if report.needs_callback:
+        from limbsim.io.export.mjcf import callback_warning
+
+        print(f"limbsim: {callback_warning(report.needs_callback)}", file=sys.stderr)
     return 0

@@ -37,7 +37,11 @@ file carries its parameters in a comment and in ``<numeric name="limbsim_passive
 k2 k3 k4 phi1 phi2"/>`` (SI, exponents per rad), and :func:`mujoco_passive_callback` applies it as
 MuJoCo's ``mjcb_passive``, which MuJoCo calls at every integrator stage. Writing the moment into
 ``qfrc_applied`` once before each ``mj_step`` would hold it constant over the four RK4 stages: a
-different, first-order-in-the-force scheme.
+different, first-order-in-the-force scheme. MuJoCo's own joint limits cannot stand in: they are
+soft constraints beyond a range, not a moment acting everywhere. So a file with elastic moments
+opens with a warning (:func:`callback_warning`), which ``limbsim export`` also prints on stderr:
+without the callback MuJoCo's knee-pendulum reaches 122.4 deg at 2 s where limbsim and MuJoCo
+with it reach 56.68 deg.
 """
 
 from __future__ import annotations
@@ -109,6 +113,24 @@ def _elastic_comment(joint: str, row: Array) -> str:
             f"holds it constant over the step and integrates a different scheme. ")
 
 
+def elastic_joints(chain: Chain, passive: Mapping[str, Any] | None) -> tuple[str, ...]:
+    """The joints of ``chain`` whose passive moment has an elastic part (k1 or k3 nonzero):
+    the ones :func:`chain_to_mjcf` cannot express and :func:`mujoco_passive_callback` applies."""
+    rows = _elastic_rows(chain, passive)
+    return tuple(j for i, j in enumerate(chain.joints) if _has_elastic(rows[i]))
+
+
+def callback_warning(joints: Sequence[str]) -> str:
+    """The warning of an MJCF whose ``joints`` have elastic passive moments: MuJoCo alone
+    simulates the model without them."""
+    return (f"WARNING: MuJoCo alone simulates this model WITHOUT the passive elastic moments "
+            f"of {', '.join(joints)} (exponential limits: no MJCF element expresses them). Apply "
+            "them with limbsim's mjcb_passive callback (limbsim.io.export.mjcf."
+            "mujoco_passive_callback, installed_passive_callback); their parameters are the "
+            "<numeric> fields. Without it the motion differs (knee-pendulum: 122 deg where "
+            "limbsim gives 56.7 deg at 2 s).")
+
+
 def chain_to_mjcf(chain: Chain, *, passive: Mapping[str, Any] | None = None,
                   timestep: float = 1e-4, integrator: str = "RK4") -> str:
     """The MJCF text of ``chain``: MuJoCo's ``qpos`` equals limbsim's clinical joint angles.
@@ -153,6 +175,7 @@ def chain_to_mjcf(chain: Chain, *, passive: Mapping[str, Any] | None = None,
 
     elastic = [(j, rows[i]) for i, j in enumerate(chain.joints) if _has_elastic(rows[i])]
     if elastic:
+        root.insert(0, ET.Comment(" " + callback_warning([j for j, _ in elastic]) + " "))
         custom = ET.SubElement(root, "custom")
         for joint, row in elastic:
             ET.SubElement(custom, "numeric", name=f"{NUMERIC_PREFIX}{joint}",
