@@ -164,10 +164,16 @@ def test_limbsim_inverse_writes_the_moments_and_their_parts(tmp_path: Path) -> N
                           capture_output=True, text=True, check=False)
     assert done.returncode == 2
     assert "no column for the wrist" in done.stderr and "elbow_deg" in done.stderr
+    done = subprocess.run([sys.executable, "-m", "limbsim", "inverse", str(data), "--scenario",
+                           "arm-passive-normal", "--mass", "80", "--out", str(tmp_path / "d")],
+                          capture_output=True, text=True, check=False)
+    assert done.returncode == 2 and "--mass = 80" in done.stderr
 
 
 @pytest.mark.parametrize(("kwargs", "words"), [
-    ({"lowpass_hz": 400.0}, "0 < cutoff"),
+    ({"lowpass_hz": 495.0}, "0 < cutoff"),
+    ({"lowpass_hz": 600.0}, "0 < cutoff"),
+    ({"lowpass_hz": 0.0}, "0 < cutoff"),
     ({"q_bad": True}, "non-finite angle"),
 ])
 def test_bad_motions_are_refused_naming_the_input(kwargs: dict[str, Any], words: str) -> None:
@@ -178,3 +184,41 @@ def test_bad_motions_are_refused_naming_the_input(kwargs: dict[str, Any], words:
         q[40] = math.nan
     with pytest.raises(InputError, match=words):
         inverse_dynamics_of_samples(chain, t, q, **kwargs)
+
+
+def test_the_lowpass_is_3_db_down_at_its_cutoff_and_passes_slow_motion() -> None:
+    """The zero-lag filter (2nd-order Butterworth forward and backward): a sine at the cutoff
+    keeps 1/sqrt(2) of its amplitude (-3 dB), one at a tenth of it passes to 1e-4, one at five
+    times it is gone below 1 %; at 100 and at 1000 Hz."""
+    from limbsim.analysis.inverse import lowpass
+
+    for rate, cutoff in ((100.0, 6.0), (1000.0, 6.0), (1000.0, 50.0)):
+        t = np.arange(int(40 * rate)) / rate
+        middle = slice(len(t) // 4, 3 * len(t) // 4)  # away from filtfilt's end transients
+        for f, expected, tol in ((cutoff, 2**-0.5, 2e-3), (cutoff / 10, 1.0, 1e-4),
+                                 (cutoff * 5, 0.0, 1e-2)):
+            x = np.sin(2 * np.pi * f * t)
+            gain = np.abs(lowpass(t, x[:, None], cutoff)[middle, 0]).max()
+            assert gain == pytest.approx(expected, abs=tol), (rate, cutoff, f)
+
+
+def test_a_scenarios_tone_is_part_of_the_passive_moments_and_srs_is_refused() -> None:
+    """knee-pendulum with a tone table: the passive part holds the tone's constant moment on top
+    of the passive knee's; knee-pendulum-spastic (short-range stiffness and a delayed reflex,
+    states of their own) is refused naming its table."""
+    from limbsim.analysis.inverse import scenario_terms
+
+    t = np.linspace(0.0, 1.0, 201)
+    q = (1.0 + 0.3 * np.sin(4 * t))[:, None]
+    base_chain, base = scenario_terms(load_scenario("knee-pendulum"))
+    toned_chain, toned = scenario_terms(load_scenario("knee-pendulum",
+                                                      ["joints.knee.tone.torque_n_m=-2.5"]))
+    plain = inverse_dynamics_of_samples(base_chain, t, q, **base)
+    with_tone = inverse_dynamics_of_samples(toned_chain, t, q, **toned)
+    np.testing.assert_allclose(with_tone["knee_passive_n_m"] - plain["knee_passive_n_m"], -2.5,
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(with_tone["knee_moment_n_m"] - plain["knee_moment_n_m"], 2.5,
+                               rtol=0, atol=1e-12)
+    chain, spastic = scenario_terms(load_scenario("knee-pendulum-spastic"))
+    with pytest.raises(InputError, match=r"joints\.knee\.srs"):
+        inverse_dynamics_of_samples(chain, t, q, **spastic)

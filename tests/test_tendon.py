@@ -76,6 +76,10 @@ def test_fiber_velocity_balances_the_tendon_at_every_activation() -> None:
         assert worst <= 1e-12
     # relaxed (a = 0): the damping alone carries the force
     assert M.fiber_velocity_elastic(2, 0.0, 0.1, 0.05)[0] == pytest.approx(0.5, abs=1e-14)
+    # isometric without damping (c = 0 exactly: the start is the root)
+    d4 = M.DEGROOTE_FV[1][3]
+    assert M.fiber_velocity_elastic(2, 0.3, 0.0, 0.3 * d4) == pytest.approx(
+        (-M.DEGROOTE_FV[1][2] / M.DEGROOTE_FV[1][1], d4), abs=1e-15)
 
 
 @pytest.fixture(scope="module")
@@ -101,12 +105,29 @@ def test_elastic_tendon_energy_account_and_start_in_equilibrium(knee) -> None:
                          muscles=[(muscle, stim)], dt=1e-4, duration=2.0)
     assert r["tendon_lengthening_velocity_m_s"][0] == pytest.approx(0.0, abs=1e-15)
     stretched = r["tendon_length_m"] - muscle.tendon_slack_length_m
-    assert stretched.max() > 0.02 * muscle.tendon_slack_length_m * 0.5  # ~half the 4.9 % at Fmax
+    assert stretched.max() > 0.01 * muscle.tendon_slack_length_m  # 4.9 % at Fmax
     mechanical = r["kinetic_energy_j"] + r["potential_energy_j"] + r["elastic_energy_j"]
     work = r["muscle_work_j"]
     assert np.abs(work).max() > 5.0
     np.testing.assert_allclose(mechanical - mechanical[0], work, rtol=0,
                                atol=1e-8 * np.abs(work).max())
+
+
+def test_a_start_without_balance_is_refused_naming_the_tendon(knee) -> None:
+    """A fiber stretched far into its passive curve at the start (optimum at -30 deg, the knee
+    at 90, a 6 cm moment arm: l/l_opt 2.4) pulls more than 5 Fmax: no tendon force balances
+    it, and the run is refused before it starts, naming the muscle's tendon slack length (the
+    OpenSim export, which writes the equilibrium, refuses it the same way)."""
+    from limbsim.io.export.osim import chain_to_osim
+
+    muscle = Muscle(model="degroote-fregly-2016", tendon="degroote-fregly-2016",
+                    parallel_elastic=True, optimal_angle_deg=-30.0, moment_arm_m=0.06,
+                    initial_activation=0.1, fiber_damping=0.0)
+    with pytest.raises(InputError, match=r"muscle\.tendon_slack_length_m = 0\.136"):
+        limbsim.simulate(knee, initial_deg={"knee": 90.0}, muscles=[(muscle, None)],
+                         duration=0.01)
+    with pytest.raises(InputError, match=r"muscle\.tendon_slack_length_m"):
+        chain_to_osim(knee, default_q_rad=[np.pi / 2], muscles=[(muscle, None)])
 
 
 def test_elastic_tendon_converges_at_fourth_order_at_1_ms() -> None:

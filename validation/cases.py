@@ -455,7 +455,8 @@ def _muscle_cases() -> tuple[MuscleCase, ...]:
 #: (b) a step of excitation, (c) Geyer's angle-dependent moment arm (an OpenSim ``Sine`` path
 #: length) with a trapezoid, (d) the vasti's published moment-arm curve (an OpenSim
 #: ``PolynomialFunction`` path length, the quartic's integral), (e) the parallel elastic element
-#: with a ramp, (f) an elastic tendon (De Groote's tendon curve, its force a state) with a step.
+#: with a ramp, (f) an elastic tendon (OpenSim's tendon curve, its force a state) with a 0.1 s
+#: ramp of excitation.
 MUSCLE_CASES: tuple[MuscleCase, ...] = _muscle_cases()
 
 

@@ -509,16 +509,19 @@ def _run_inverse(args: argparse.Namespace) -> int:
     from limbsim.model.subject import Subject
 
     if args.scenario is not None:
+        from limbsim.analysis.inverse import scenario_terms
         from limbsim.model.scenario import load_scenario
-        from limbsim.sim.simulation import scenario_model
 
+        for option, value in (("--height", args.height), ("--mass", args.mass)):
+            if value is not None:
+                raise InputError(option, value, f"no {option} with --scenario",
+                                 "the scenario's [subject] gives it (or use --model)")
         sc = load_scenario(args.scenario)
         if sc.model not in ("knee", "arm", "leg"):
             raise InputError("--scenario", args.scenario, "a scenario of the knee, arm or leg",
                              f"its model is {sc.model}")
-        chain, forces = scenario_model(sc)
-        terms = {"passive": forces["passive"]}
-        title = f"{args.scenario}: its passive moments included"
+        chain, terms = scenario_terms(sc)
+        title = f"{args.scenario}: its passive moments (and tone) included"
     else:
         for option, value in (("--height", args.height), ("--mass", args.mass)):
             if value is None:
@@ -536,8 +539,8 @@ def _run_inverse(args: argparse.Namespace) -> int:
         columns[joint] = int(name) if name.isdigit() else name
     t, angles = read_angles(args.file, chain.joints, columns, time_column=args.time_column,
                             rate_hz=args.rate, unit=args.unit, field="MOTION")
-    cols = inverse_dynamics_of_samples(chain, t, np.radians(angles), joint_terms=terms,
-                                       lowpass_hz=args.lowpass)
+    cols = inverse_dynamics_of_samples(chain, t, np.radians(angles), lowpass_hz=args.lowpass,
+                                       **terms)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     names = list(cols)

@@ -127,8 +127,8 @@ def callback_warning(joints: Sequence[str]) -> str:
             f"of {', '.join(joints)} (exponential limits: no MJCF element expresses them). Apply "
             "them with limbsim's mjcb_passive callback (limbsim.io.export.mjcf."
             "mujoco_passive_callback, installed_passive_callback); their parameters are the "
-            "<numeric> fields. Without it the motion differs (knee-pendulum: 122 deg where "
-            "limbsim gives 56.7 deg at 2 s).")
+            "<numeric> fields. Without it the motion differs (for example, the exported "
+            "knee-pendulum reaches 122 deg at 2 s where limbsim gives 56.7 deg).")
 
 
 def chain_to_mjcf(chain: Chain, *, passive: Mapping[str, Any] | None = None,

@@ -357,7 +357,6 @@ def _muscle(forces: ET.Element, controllers: ET.Element, muscle: Any, stimulatio
     """One ``DeGrooteFregly2016Muscle`` on a ``FunctionBasedPath`` and its controller; ``q0``,
     ``qd0``: its joint's default angle and velocity (rad, rad/s), where an elastic tendon
     starts in limbsim's equilibrium."""
-    from limbsim.physics.terms import muscle as terms
 
     joint = muscle.joint
     slack = float(muscle.tendon_slack_length_m)
@@ -412,8 +411,10 @@ def _muscle(forces: ET.Element, controllers: ET.Element, muscle: Any, stimulatio
             ("activation_dynamics_smoothing", muscle.activation_smoothing)):
         _text(node, tag, value if isinstance(value, str) else _num(float(value)))
     if muscle.tendon != "rigid":
-        row = muscle.row(0)[None, :]
-        f_t = terms.tendon_equilibria(row, np.array([q0]), np.array([qd0]))[0]
+        from limbsim.physics.model import initial_muscle_states
+
+        f_t = initial_muscle_states(muscle.row(0)[None, :], (muscle.name,), np.array([q0]),
+                                    np.array([qd0]))[f"{muscle.name}_tendon_force_norm"]
         _text(node, "default_normalized_tendon_force", _num(float(f_t)))
     controller = ET.SubElement(controllers, "PrescribedController", name=f"{muscle.name}_excitation")
     _text(controller, "socket_actuators", f"/forceset/{muscle.name}")

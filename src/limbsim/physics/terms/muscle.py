@@ -144,10 +144,6 @@ TENDON_KINDS = ("rigid", "degroote-2016", "degroote-fregly-2016")
 #: (l~_T - 1)) - 1), zero at l~_T = 1). k_T follows from the strain at Fmax
 #: (:func:`tendon_stiffness`).
 DEGROOTE_TENDON = {1: (0.2, 0.995, 0.25), 2: (0.2, 1.0, 0.2)}
-#: Newton steps of the fiber velocity of an elastic tendon (:func:`fiber_velocity_elastic`,
-#: written out there): from an upper bound they reach the root to 1.4e-15 (relative) over
-#: 200,000 random |c| < 1e5, 1e-8 < P < 1, 1e-6 < Q < 0.3 (5 steps: 1.6e-8).
-ELASTIC_NEWTON_STEPS = 6
 RECRUITMENT_KINDS = ("tanh", "linear")
 STIM_KINDS = ("none", "step", "ramp", "trapezoid", "csv", "pid")
 STIM_NONE, STIM_STEP, STIM_RAMP, STIM_TRAPEZOID, STIM_CSV, STIM_PID = range(6)
@@ -501,7 +497,8 @@ def _elastic_velocity(d, active, beta, rhs):  # type: ignore[no-untyped-def]
     # the start is an upper bound of |z| (phi is odd, increasing, convex for z > 0: Newton from
     # it approaches the root from outside, quadratically); asinh(w) <= ln(2 w + 1)
     size = abs(c)
-    bound = min(size / (p + q), elementary.log(2.0 * size + q) - elementary.log(max(q, 1e-300)))
+    floor = max(q, 1e-300)
+    bound = min(size / (p + q), elementary.log(2.0 * size + floor) - elementary.log(floor))
     z = bound if c >= 0.0 else -bound
     # written out, not a loop: a loop inside the loop over lanes keeps that one from vectorizing
     # (measured: 750 ns per sim-step in a 10,000-variant batch, as the scalar kernel)
@@ -524,8 +521,11 @@ def fiber_velocity_elastic(kind, active, beta, rhs):  # type: ignore[no-untyped-
 
     With beta = 0 it is f_V's inverse (OpenSim's explicit mode; it needs active > 0); with
     beta > 0 (Millard et al. 2013's damped equilibrium) it exists at every activation, a = 0
-    included. Newton in z = asinh(d2 v~ + d3) from an upper bound, a fixed
-    :data:`ELASTIC_NEWTON_STEPS` (branch-free for the lanes)."""
+    included. Newton in z = asinh(d2 v~ + d3) from an upper bound, six steps written out
+    (branch-free for the lanes): they reach the root to 1.4e-15 (relative) over 200,000 random
+    |c| < 1e5, 1e-8 < P < 1, 1e-6 < Q < 0.3 (five steps: 1.6e-8). With beta = 0 and no
+    active force (a = 0, or f_L = 0 outside a parabola's width) there is no root: the result
+    is not finite and the run stops as diverged."""
     if kind == 1:
         return _elastic_velocity(DEGROOTE_FV[0], active, beta, rhs)
     return _elastic_velocity(DEGROOTE_FV[1], active, beta, rhs)
@@ -761,13 +761,15 @@ class Muscles(Term):
         entry (joint, tendon kind), which every variant of a batch shares."""
         entries = []
         for k in range(rows.shape[1]):
-            entry = []
-            for column, what in ((M_JOINT, "joint"), (M_TENDON_KIND, "tendon")):
-                values = set(rows[:, k, column].astype(int).tolist())
-                if len(values) > 1:
-                    raise ValueError(f"a batch's muscle {k} spans one {what}; got {sorted(values)}")
-                entry.append(values.pop())
-            entries.append((entry[0], int(entry[1] != 0)))  # the elastic tendons share code
+            joints = set(rows[:, k, M_JOINT].astype(int).tolist())
+            if len(joints) > 1:
+                raise ValueError(f"a batch's muscle {k} spans one joint; got joints {sorted(joints)}")
+            # the elastic tendons share code (their curves' constants are row data)
+            elastic = set((rows[:, k, M_TENDON_KIND] != 0).tolist())
+            if len(elastic) > 1:
+                raise ValueError(f"muscles.{k}.tendon: the same kind of tendon, rigid or elastic, "
+                                 "in every variant of a batch (its state is the structure's)")
+            entries.append((joints.pop(), int(elastic.pop())))
         return tuple(entries) or None
 
     def lane_key(self, key: Any, rows: np.ndarray) -> Any:
@@ -791,7 +793,7 @@ class Muscles(Term):
 
     def states(self, key: Any) -> tuple[State, ...]:
         """Per muscle its activation, fitness and PID integral, and with an elastic tendon its
-        normalized tendon force (initially in equilibrium: :func:`tendon_equilibrium`)."""
+        normalized tendon force (initially in equilibrium: :func:`tendon_equilibria`)."""
         return tuple(s for k, entry in enumerate(key) for s in (
             State(f"muscle{k}_activation", "", 0.0), State(f"muscle{k}_fitness", "", 1.0),
             State(f"muscle{k}_pid_integral_rad_times_s", "rad s", 0.0))
@@ -900,9 +902,12 @@ class Muscles(Term):
     def check_run(self, rows: np.ndarray, joints: tuple[str, ...], solver: str,
                   dt: float) -> None:
         """Refuse an elastic tendon too stiff for a fixed step: ``rows`` (N, m, MUSCLE_ROW),
-        ``joints`` here the muscles' names. Relaxed (a = 0, f_T ~ 0), the tendon force's rate
-        falls by lambda = k_T c3 v_max / (l_Ts beta) per unit of force, the fastest it falls at
-        rest; the step must keep lambda dt within the method's stability interval."""
+        ``joints`` here the muscles' names. Relaxed (a = 0, f_T ~ 0, no passive fiber force),
+        the tendon force's rate falls by lambda = k_T c3 v_max / (l_Ts beta) per unit of
+        force; the step must keep lambda dt within the method's stability interval. This is
+        necessary, not sufficient: a tendon under load (lambda grows with f_T + c3) or a
+        fiber stretched into its passive curve is stiffer, and a run that goes unstable there
+        stops as diverged (the run's own check)."""
         from limbsim.errors import InputError
         from limbsim.physics.methods import STABLE_LAMBDA_DT
 
@@ -918,11 +923,13 @@ class Muscles(Term):
             need = np.where(elastic, rate * dt / limit, 0.0)
             worst = int(np.argmax(need - r[:, M_BETA]))
             if need[worst] > r[worst, M_BETA]:
-                raise InputError(
-                    f"{name}.fiber_damping", float(r[worst, M_BETA]),
-                    f">= {need[worst]:.3g} with this elastic tendon at dt = {dt:g} s ({solver})",
-                    f"or a step of at most {limit * r[worst, M_BETA] / rate[worst]:.3g} s: "
-                    "the relaxed tendon's force would oscillate and diverge")
+                step = limit * r[worst, M_BETA] / rate[worst]
+                allowed = (f">= {need[worst]:.3g} with this elastic tendon at dt = {dt:g} s "
+                           f"({solver})" if need[worst] <= 1.0 else
+                           f"none up to 1 with this elastic tendon at dt = {dt:g} s ({solver})")
+                raise InputError(f"{name}.fiber_damping", float(r[worst, M_BETA]), allowed,
+                                 f"or a step of at most {step:.3g} s: the relaxed tendon's "
+                                 "force would oscillate and diverge")
 
     def stored_energy(self, g: Any, key: Any) -> list[str]:
         """The strain energy of each elastic tendon, Fmax l_Ts times the integral of f_T."""
