@@ -113,6 +113,8 @@ def test_opensims_inverse_dynamics_tool_agrees_on_the_exported_arm(tmp_path: Pat
     tool.setResultsDir(str(tmp_path))
     tool.setOutputGenForceFileName("id.sto")
     assert tool.run()
+    del tool  # before the model it points to (freed the other way round, OpenSim can crash)
+    del model
     table = osim.TimeSeriesTable(str(tmp_path / "id.sto"))
     np.testing.assert_allclose(np.array(table.getIndependentColumn()), t, rtol=0, atol=1e-12)
     middle = (t >= 0.1) & (t <= 1.9)
