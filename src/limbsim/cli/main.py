@@ -560,6 +560,53 @@ def _run_inverse(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------------------------
+# limbsim import
+# --------------------------------------------------------------------------------------------
+def _add_import_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="MODEL.osim", help="an OpenSim model")
+    p.add_argument("--model", choices=("knee", "arm", "leg"), required=True,
+                   help="limbsim's model of the chain: knee (one joint, the seated knee), arm or "
+                        "leg (three joints)")
+    p.add_argument("--joints", default="", metavar="J1,J2,...",
+                   help="the file's joints for the model's, proximal to distal (default: the "
+                        "one-coordinate joints out from the ground), e.g. knee_r for "
+                        "OpenSim's gait models")
+    _add_body_arguments(p)
+    p.add_argument("--out", required=True, metavar="FILE.toml", help="the scenario to write")
+
+
+def _run_import(args: argparse.Namespace) -> int:
+    """``limbsim import``: an OpenSim model's segments as a scenario."""
+    from pathlib import Path
+
+    from limbsim.io.osim_import import scenario_dict, segments_from_osim
+    from limbsim.model.scenario import scenario_from_dict, scenario_to_toml
+
+    joints = tuple(j.strip() for j in args.joints.split(",") if j.strip())
+    imp = segments_from_osim(args.file, args.model, joints)
+    sc = scenario_from_dict(scenario_dict(imp, mass_kg=args.mass, height_m=args.height,
+                                          table=args.segments, source=Path(args.file).name))
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(scenario_to_toml(sc))
+    print(f"wrote {out} ({args.model} model; run it with: limbsim run {out})")
+    print(f"{'joint':12s} {'coordinate':16s} {'sign':>4s} {'segment':11s} {'mass kg':>8s} "
+          f"{'length m':>9s} {'com m':>8s} {'offset m':>9s} {'I kg m2':>10s}")
+    for joint, coord, sign, seg in zip(imp.joints, imp.coordinates, imp.signs, imp.segments,
+                                       strict=True):
+        length = f"{seg.length_m:9.4f}" if seg.length_m is not None else f"{'(table)':>9s}"
+        print(f"{joint:12s} {coord:16s} {sign:+4d} {seg.name:11s} {seg.mass_kg:8.4f} {length} "
+              f"{seg.com_m:8.4f} {seg.com_offset_m:9.4f} {seg.inertia_kg_m2:10.5f}")
+    bends = ", ".join(f"{j} {b:.2f} deg" for j, b in zip(imp.joints[1:], imp.zero_pose_bend_deg,
+                                                          strict=True))
+    if bends:
+        print(f"bend between segment axes in the zero pose (limbsim's chain is straight): {bends}")
+    print(f"largest out-of-plane distance: {imp.out_of_plane_m:.4g} m (projected onto x-y); "
+          f"gravity {imp.gravity_m_s2:g} m/s^2; passive forces and muscles are not imported")
+    return 0
+
+
 def _add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("spec", metavar="SPEC.toml",
                    help="the sweep: a base scenario, a [grid] and/or random [sample.<key>] "
@@ -693,6 +740,17 @@ COMMANDS: tuple[Command, ...] = (
         description="Read DIR/trajectory.csv (and summary.json) or a CSV file and draw its figures.",
         add_arguments=_add_plot_arguments,
         run=_run_plot,
+    ),
+    Command(
+        name="import",
+        help="read an OpenSim model's segments (mass, COM, inertia, joint centres) as a scenario",
+        description=("Reduce the bodies between the chosen joints of an OpenSim model (.osim) to "
+                     "limbsim's planar segments in the model's zero pose, through OpenSim's own "
+                     "API, and write a scenario whose [[subject.segment]] tables hold them "
+                     "(limbsim.io.osim_import). Coordinates whose positive direction is not the "
+                     "clinical one are mapped with a minus sign, which is printed."),
+        add_arguments=_add_import_arguments,
+        run=_run_import,
     ),
     Command(
         name="export",

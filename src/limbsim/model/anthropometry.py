@@ -28,8 +28,8 @@ are approximations (documented, not from a table).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import ClassVar, Literal, Protocol
+from dataclasses import dataclass, replace
+from typing import Any, ClassVar, Literal, Protocol
 
 from limbsim.errors import InputError
 from limbsim.model.subject import Subject
@@ -49,6 +49,9 @@ FOOT_MT2_FROM_HEEL = 0.75
 WINTER_FOOT_RADIUS_HEEL_TOE = 0.475 * (FOOT_MT2_FROM_HEEL - FOOT_ANKLE_FROM_HEEL)
 
 LIMBS = ("arm", "leg", "knee")
+#: The segments of each limb, proximal to distal (the names of ``[[subject.segment]]``).
+SEGMENT_NAMES = {"arm": ("upper_arm", "forearm", "hand"), "leg": ("thigh", "shank", "foot"),
+                 "knee": ("shank_foot",)}
 
 
 @dataclass(frozen=True)
@@ -612,11 +615,45 @@ def segments(table: str, limb: str, subject: Subject) -> tuple[Segment, ...]:
         source = TABLES[table]
     except KeyError:
         raise InputError("subject.segments", table, ", ".join(TABLES)) from None
-    if limb == "arm":
-        return source.arm(subject)
-    if limb == "leg":
-        return source.leg(subject)
-    return source.knee(subject)
+    table_segments = (source.arm(subject) if limb == "arm" else source.leg(subject)
+                      if limb == "leg" else source.knee(subject))
+    return tuple(_measured(seg, subject) for seg in table_segments)
+
+
+def _measured(seg: Segment, subject: Subject) -> Segment:
+    """``seg`` with the subject's measured values for it (``subject.measured``), if any.
+
+    A value left out keeps the table's proportions, as OpenSim's scale tool does: the COM and
+    its offset scale with a measured length, the moment of inertia keeps the table's radius of
+    gyration as a fraction of the length (I = m (rho L)^2, with a measured mass and length)."""
+    for m in subject.measured:
+        if m.name == seg.name:
+            given = m.given()
+            scale = given.get("length_m", seg.length_m) / seg.length_m
+            rho2 = seg.inertia_kg_m2 / (seg.mass_kg * seg.length_m**2)
+            length = seg.length_m * scale
+            proportional: dict[str, Any] = {
+                "com_m": seg.com_m * scale, "com_offset_m": seg.com_offset_m * scale,
+                "inertia_kg_m2": given.get("mass_kg", seg.mass_kg) * rho2 * length**2}
+            out = replace(seg, **{**proportional, **given})
+            if out.com_m > out.length_m:
+                raise InputError(f"{m.field}.com_m", out.com_m,
+                                 f"at most the segment's length, {out.length_m:g} m",
+                                 "the COM is measured from the proximal joint along the segment")
+            return out
+    return seg
+
+
+def measured_problem(limb: str, subject: Subject) -> tuple[str, str, str] | None:
+    """(field, value, allowed) if a measured segment of ``subject`` is not one of ``limb``'s
+    (``knee-spherical`` has none: its axial inertia comes from the table's shank and foot)."""
+    names = SEGMENT_NAMES.get(limb, ())
+    for m in subject.measured:
+        if m.name not in names:
+            allowed = (", ".join(names) + f" (the {limb} model's segments)" if names
+                       else f"no measured segments for {limb}")
+            return f"{m.field}.name", m.name, allowed
+    return None
 
 
 #: de Leva (1996) Table 4, the shank's (KJC-LMAL) longitudinal radius of gyration about its CM,

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from limbsim.errors import InputError
-from limbsim.model.anthropometry import Segment, knee_axial_inertia, segments
+from limbsim.model.anthropometry import Segment, knee_axial_inertia, measured_problem, segments
 from limbsim.model.subject import Subject
 from limbsim.physics import dynamics
 from limbsim.physics.model import joint_angles, segment_angles
@@ -231,6 +231,9 @@ def build_chain(kind: str, subject: Subject, table: str = "winter",
     if kind not in MODEL_JOINTS or kind == "knee-spherical":
         raise InputError("model", kind, "arm, leg, knee (knee-spherical: build_spherical_knee)")
     g = check_gravity(gravity_m_s2)
+    problem = measured_problem(kind, subject)
+    if problem is not None:
+        raise InputError(*problem)
     segs = segments(table, kind, subject)
     A, B, Gs, Gk = chain_constants(segs, g)
     return Chain(kind=kind, table=table, subject=subject, segments=segs, joints=MODEL_JOINTS[kind],
@@ -382,6 +385,9 @@ def build_spherical_knee(subject: Subject, table: str = "winter",
     """The two-angle knee for ``subject`` (segment from ``table``'s knee): the rigid shank on a
     ball joint, or the course's equations for ``course``."""
     g = check_gravity(gravity_m_s2)
+    problem = measured_problem("knee-spherical", subject)
+    if problem is not None:
+        raise InputError(*problem)
     (seg,) = segments(table, "knee", subject)
     d2 = seg.com_m**2 + seg.com_offset_m**2
     D = seg.inertia_kg_m2 + seg.mass_kg * d2

@@ -16,6 +16,16 @@ Layout, with defaults (angles in degrees at the edges, SI inside the simulator):
     segments = "winter"             # anthropometric table (limbsim.model.anthropometry.TABLES)
     sex = "unspecified"             # male | female | unspecified (de Leva tables)
 
+    [[subject.segment]]             # optional, one per measured segment: its values replace the
+    name = "shank_foot"             # table's (a key left out keeps the table's proportions:
+                                    # COM and radius of gyration per length); the names are
+    mass_kg = 3.6                   # upper_arm, forearm, hand | thigh, shank, foot | shank_foot
+    length_m = 0.52                 # proximal joint to distal joint, m
+    com_m = 0.25                    # COM from the proximal joint along the axis, m
+    com_offset_m = 0.0              # COM off the axis, anterior positive, m
+    inertia_kg_m2 = 0.065           # about the COM, flexion axis (limbsim import model.osim
+                                    # writes these from an OpenSim model)
+
     [environment]
     gravity_m_s2 = 9.81             # 0 to 30 m/s^2
 
@@ -125,6 +135,7 @@ import tomli_w
 from pydantic import Field, ValidationError, model_validator
 
 from limbsim.errors import InputError
+from limbsim.model import anthropometry
 from limbsim.model.chain import MODEL_JOINTS, spherical_passive_problem
 from limbsim.model.input_errors import _did_you_mean, _input_error, _Invalid
 from limbsim.model.passive_sets import PASSIVE_SETS, PassiveParams, sets_with_joint
@@ -280,6 +291,12 @@ class Scenario(_Table):
                     raise _Invalid(f"initial.{key}", value, allowed + " (a finite number)")
                 if not ok(value):
                     raise _Invalid(f"initial.{key}", value, allowed)
+        subject = self.to_subject()  # each measured segment once
+        problem = anthropometry.measured_problem(self.model, subject)
+        if problem is not None:
+            raise InputError(*problem)
+        if subject.measured:  # a measured COM beyond its segment's length is named here
+            anthropometry.segments(self.subject.segments, self.model, subject)
         if self.model == "knee-spherical":
             self._check_spherical()
         for joint, table in self.joints.items():
@@ -353,7 +370,8 @@ class Scenario(_Table):
     def to_subject(self) -> Subject:
         """The :class:`~limbsim.model.subject.Subject` of ``[subject]``."""
         return Subject(mass_kg=self.subject.mass_kg, height_m=self.subject.height_m,
-                       sex=self.subject.sex)
+                       sex=self.subject.sex,
+                       measured=tuple(seg.build(i) for i, seg in enumerate(self.subject.segment or ())))
 
     def muscle_tables(self) -> list[Any]:
         """The muscle tables, ``[muscle]`` or each of ``[[muscles]]`` (their ``build()`` is the

@@ -23,7 +23,7 @@ from limbsim.model import anthropometry
 from limbsim.model.chain import MODEL_JOINTS
 from limbsim.model.input_errors import _MISSING, _allowed_of, _did_you_mean, _Invalid
 from limbsim.model.passive_sets import COUPLED_PASSIVE_MODELS, PASSIVE_SETS, PassiveParams
-from limbsim.model.subject import check_height_m, check_mass_kg
+from limbsim.model.subject import MeasuredSegment, check_height_m, check_mass_kg
 from limbsim.physics.methods import INTEGRATORS
 from limbsim.physics.terms import JOINT_TERMS
 
@@ -63,6 +63,39 @@ class _Table(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
+class SegmentConfig(_Table):
+    """``[[subject.segment]]``: one segment's measured or scaled parameters, replacing the
+    table's (:class:`limbsim.model.subject.MeasuredSegment`; an omitted key keeps the table's
+    proportions)."""
+
+    name: str = _field(allowed="a segment of the model: upper_arm, forearm, hand (arm); thigh, "
+                       "shank, foot (leg); shank_foot (knee)", description="Which segment.")
+    mass_kg: float | None = _finite(None, allowed="more than 0 kg", description="Segment mass, kg.")
+    length_m: float | None = _finite(None, allowed="more than 0 m",
+                                     description="Proximal joint to distal joint (or landmark), m.")
+    com_m: float | None = _finite(None, allowed="0 m or more, at most length_m",
+                                  description="COM along the axis from the proximal joint, m.")
+    com_offset_m: float | None = _finite(None, allowed="a finite number, m",
+                                         description="COM off the axis, anterior positive, m.")
+    inertia_kg_m2: float | None = _finite(None, allowed="more than 0 kg m^2",
+                                          description="Moment of inertia about the COM (flexion axis).")
+
+    def build(self, index: int) -> MeasuredSegment:
+        """The :class:`~limbsim.model.subject.MeasuredSegment` (its errors name
+        ``subject.segment.<index>``)."""
+        return MeasuredSegment(field=f"subject.segment.{index}",
+                               **self.model_dump(exclude_none=True))
+
+    @model_validator(mode="after")
+    def _values(self) -> SegmentConfig:
+        try:
+            self.build(0)
+        except InputError as exc:  # the key relative to this table
+            raise _Invalid(exc.field.rpartition(".")[2] if exc.field != "subject.segment.0"
+                           else "", exc.value, exc.allowed, exc.hint) from None
+        return self
+
+
 class SubjectConfig(_Table):
     """``[subject]``: the person (see :class:`limbsim.model.subject.Subject`)."""
 
@@ -73,6 +106,9 @@ class SubjectConfig(_Table):
     sex: Literal["male", "female", "unspecified"] = _field(
         "unspecified", allowed="male, female or unspecified",
         description="Used by the sex-specific tables only.")
+    segment: list[SegmentConfig] | None = _field(
+        None, allowed="an array of tables ([[subject.segment]])",
+        description="Measured segments, replacing the table's values for those segments.")
 
     @field_validator("mass_kg")
     @classmethod
