@@ -80,12 +80,16 @@ from functools import cache
 from typing import Any
 
 import numpy as np
-import sympy as sp
 from numpy.typing import NDArray
 
-from limbsim.analysis.matrix_form import gravity_name, named_constants
-from limbsim.errors import InputError
-from limbsim.model.chain import Chain, SphericalKnee
+from limbsim._extras import require
+
+require("sympy", "limbsim.analysis.symbolic (limbsim model --verify)")
+import sympy as sp  # noqa: E402
+
+from limbsim.analysis.matrix_form import gravity_name, named_constants  # noqa: E402
+from limbsim.errors import InputError  # noqa: E402
+from limbsim.model.chain import Chain, SphericalKnee  # noqa: E402
 
 Array = NDArray[np.float64]
 

@@ -6,4 +6,12 @@
 - :mod:`~limbsim.app.answers`: the work behind each endpoint, usable without HTTP
 - :mod:`~limbsim.app.payloads`: response models, error details, series encoding and downsampling
 - ``web/``: the page (HTML, CSS, ES modules)
+
+Its packages are the ``app`` extra (``pip install 'limbsim[app]'``).
 """
+
+from limbsim._extras import require
+
+for _package in ("fastapi", "uvicorn", "plotly"):
+    require(_package, "the browser app (limbsim gui, limbsim.app)")
+

@@ -3,8 +3,8 @@
 An OpenSim model holds the segments a lab measured or scaled (mass, centre of mass, inertia, joint
 centres). :func:`segments_from_osim` reduces the bodies between the model's chosen joints to
 limbsim's planar segments (:class:`~limbsim.model.subject.MeasuredSegment`), and
-:func:`import_osim` writes a scenario whose ``[[subject.segment]]`` tables hold them, so that the
-model's dynamics run in limbsim.
+:func:`scenario_dict` (``limbsim import``) is a scenario whose ``[[subject.segment]]`` tables
+hold them, so that the model's dynamics run in limbsim.
 
 The reduction is read in the model's zero pose (every coordinate 0), through OpenSim's own API
 (``pip install limbsim[peers]``), so any joint type and frame layout is followed:
@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from limbsim._extras import require
 from limbsim.errors import InputError
 from limbsim.model.anthropometry import SEGMENT_NAMES
 from limbsim.model.chain import MODEL_JOINTS
@@ -97,11 +98,7 @@ class OsimImport:
 
 
 def _opensim() -> Any:
-    try:
-        import opensim
-    except ImportError:  # pragma: no cover - the peers extra is installed by make setup
-        raise InputError("MODEL.osim", "an OpenSim model", "a machine with OpenSim's Python package",
-                         "pip install 'limbsim[peers]' (or opensim)") from None
+    opensim = require("opensim", "limbsim import (reading an OpenSim model)")
     opensim.Logger.setLevelString("error")
     return opensim
 

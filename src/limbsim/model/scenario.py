@@ -462,12 +462,25 @@ def _parse_toml(text: str, source: str) -> dict[str, Any]:
         raise InputError("scenario", source, "a valid TOML file", str(exc)) from None
 
 
-def _parse_override(item: str) -> dict[str, Any]:
-    """``"a.b.c=value"`` as the nested dict ``{"a": {"b": {"c": value}}}``.
+def _parse_override(item: str | tuple[str, Any]) -> dict[str, Any]:
+    """``"a.b.c=value"`` (or ``("a.b.c", value)``) as the nested dict ``{"a": {"b": {"c": value}}}``.
 
-    The value is read as a TOML literal (number, boolean, string in quotes, array, nan, inf) and
-    otherwise taken as a bare string (``subject.segments=winter``).
+    A text value is read as a TOML literal (number, boolean, string in quotes, array, nan, inf)
+    and otherwise taken as a bare string (``subject.segments=winter``); a pair's value is taken
+    as it is.
     """
+    if isinstance(item, tuple):
+        key, value = item
+        if not isinstance(key, str) or not key or any(not part for part in key.split(".")):
+            raise InputError("override", key, "a dotted key, e.g. joints.knee.passive.c "
+                             "(joints__knee__passive__c as a keyword)")
+        nested: dict[str, Any] = {}
+        *tables, last = key.split(".")
+        here = nested
+        for part in tables:
+            here = here.setdefault(part, {})
+        here[last] = value
+        return nested
     key, sep, raw = item.partition("=")
     key, raw = key.strip(), raw.strip()
     if not sep or not key:
@@ -483,7 +496,7 @@ def _parse_override(item: str) -> dict[str, Any]:
         return tomllib.loads(f"{key} = {tomli_w.dumps({'v': raw})[4:]}")
 
 
-def _merge(base: dict[str, Any], extra: Mapping[str, Any], path: str, item: str) -> None:
+def _merge(base: dict[str, Any], extra: Mapping[str, Any], path: str, item: Any) -> None:
     for k, v in extra.items():
         here = f"{path}.{k}" if path else k
         if isinstance(v, Mapping):
@@ -509,8 +522,10 @@ def _merge(base: dict[str, Any], extra: Mapping[str, Any], path: str, item: str)
             base[k] = v
 
 
-def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
-    """A deep copy of ``data`` with ``key=value`` overrides applied (tables created as needed)."""
+def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str | tuple[str, Any]]
+                    ) -> dict[str, Any]:
+    """A deep copy of ``data`` with ``key=value`` (or ``(key, value)``) overrides applied
+    (tables created as needed)."""
     out = _deep_copy(data)
     for item in overrides:
         _merge(out, _parse_override(item), "", item)
@@ -525,12 +540,13 @@ def _deep_copy(data: Any) -> Any:
     return data
 
 
-def with_overrides(sc: Scenario, overrides: Iterable[str]) -> Scenario:
+def with_overrides(sc: Scenario, overrides: Iterable[str | tuple[str, Any]]) -> Scenario:
     """``sc`` with ``key=value`` overrides applied and validated again (for sweeps)."""
     return scenario_from_dict(apply_overrides(scenario_to_dict(sc), overrides))
 
 
-def load_scenario(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Scenario:
+def load_scenario(name_or_path: str | Path, overrides: Iterable[str | tuple[str, Any]] = ()
+                  ) -> Scenario:
     """Load a built-in scenario by name, or a TOML file, apply ``--set`` overrides, validate.
 
     Parameters
@@ -539,7 +555,8 @@ def load_scenario(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Sc
         A name of :func:`builtin_scenarios` or the path of a ``.toml`` file.
     overrides
         ``"dotted.key=value"`` strings, e.g. ``"simulation.dt_s=0.0005"``,
-        ``"joints.knee.passive.c=2"``, ``"subject.segments=winter"``.
+        ``"joints.knee.passive.c=2"``, ``"subject.segments=winter"``, or ``(key, value)``
+        pairs whose value is used as it is.
 
     Raises
     ------

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from limbsim._extras import require
 from limbsim.physics import codegen, generator
 from limbsim.physics.model import KernelModel, StateLayout, Structure, term_rows
 from limbsim.physics.terms import by_name
@@ -104,6 +105,29 @@ class Result:
             out[f"{j}_vel_deg_s"] = float(self.columns[f"{j}_vel_deg_s"][-1])
         return out
 
+    def to_pandas(self) -> Any:
+        """The columns as a :class:`pandas.DataFrame` indexed by ``time_s`` (the ``notebook``
+        extra); ``attrs`` hold the status, the message and each column's unit."""
+        pd = require("pandas", "Result.to_pandas")
+        frame = pd.DataFrame({k: v for k, v in self.columns.items() if k != "time_s"},
+                             index=pd.Index(self.t, name="time_s"))
+        frame.attrs.update(self._attrs())
+        return frame
+
+    def to_xarray(self) -> Any:
+        """The columns as an :class:`xarray.Dataset` along ``time_s`` (the ``notebook`` extra);
+        each variable's ``units`` attribute is read from its name."""
+        xr = require("xarray", "Result.to_xarray")
+        data = {k: ("time_s", v, {"units": unit_of(k)}) for k, v in self.columns.items()
+                if k != "time_s"}
+        return xr.Dataset(data, coords={"time_s": ("time_s", self.t, {"units": "s"})},
+                          attrs={k: v for k, v in self._attrs().items() if k != "units"})
+
+    def _attrs(self) -> dict[str, Any]:
+        return {"status": self.status, "message": self.message,
+                "scenario": getattr(self.scenario, "description", "") or "",
+                "units": {k: unit_of(k) for k in self.columns}}
+
     def energy_balance(self) -> dict[str, float]:
         """Initial and final energy account and its largest drift, J."""
         total = self.columns["total_energy_j"]
@@ -156,6 +180,17 @@ class Result:
         path = Path(out_dir) / "summary.json"
         path.write_text(json.dumps(self.summary(), indent=2) + "\n")
         return path
+
+
+#: Column-name endings and their units, longest first (``knee_vel_deg_s`` is deg/s).
+UNIT_SUFFIXES = (("_deg_s2", "deg/s^2"), ("_deg_s", "deg/s"), ("_n_m", "N m"), ("_m_s", "m/s"),
+                 ("_deg", "deg"), ("_j", "J"), ("_w", "W"), ("_n", "N"), ("_m", "m"), ("_s", "s"))
+
+
+def unit_of(name: str) -> str:
+    """The unit a column's name ends in (``"1"`` for a dimensionless one: a factor, an
+    activation, a normalized force)."""
+    return next((unit for suffix, unit in UNIT_SUFFIXES if name.endswith(suffix)), "1")
 
 
 def _json_safe(obj: Any) -> Any:

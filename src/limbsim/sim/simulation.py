@@ -187,17 +187,25 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
     return result
 
 
-def run(scenario: Any, overrides: Sequence[str] = (), *, raise_on_divergence: bool = True,
-        time_budget_s: float | None = None, cancel: threading.Event | None = None) -> Result:
+def run(scenario: Any, overrides: Sequence[str] | Mapping[str, Any] = (), *,
+        raise_on_divergence: bool = True, time_budget_s: float | None = None,
+        cancel: threading.Event | None = None, **settings: Any) -> Result:
     """Run a scenario: a built-in name (``"knee-pendulum"``), a TOML path or a Scenario.
 
-    ``overrides`` are ``key=value`` strings as for ``limbsim run --set``; ``time_budget_s``
-    bounds an adaptive integrator's wall time and ``cancel`` stops it (see
+    ``overrides`` are ``key=value`` strings as for ``limbsim run --set``, or a dict
+    ``{"joints.knee.passive.c": 2}``; keywords are the same with ``__`` for the dots
+    (``run("knee-pendulum", joints__knee__passive__c=2, simulation__duration_s=3)``).
+    ``time_budget_s`` bounds an adaptive integrator's wall time and ``cancel`` stops it (see
     :func:`limbsim.sim.solvers.integrate`)."""
-    from limbsim.model.scenario import Scenario, load_scenario
+    from limbsim.model.scenario import Scenario, load_scenario, with_overrides
 
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(
-        str(scenario) if isinstance(scenario, Path) else scenario, list(overrides))
+    items: list[Any] = (list(overrides.items()) if isinstance(overrides, Mapping)
+                        else list(overrides))
+    items += [(key.replace("__", "."), value) for key, value in settings.items()]
+    if isinstance(scenario, Scenario):
+        sc = with_overrides(scenario, items) if items else scenario
+    else:
+        sc = load_scenario(str(scenario) if isinstance(scenario, Path) else scenario, items)
     if sc.model == "knee-spherical":
         return _run_spherical(sc, raise_on_divergence)
     chain, forces = scenario_model(sc)

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from limbsim._extras import require
 from limbsim.errors import InputError, LimbsimError
 from limbsim.sweep.compute import compute_chunk
 from limbsim.sweep.plan import SweepPlan
@@ -15,6 +16,7 @@ from limbsim.sweep.progress import Progress
 def _run_dask(plan: SweepPlan, pending: list[int], scheduler: str | None, client: Any,
               bar: Progress, finished: Callable[[int, Any], None]) -> None:
     """Each pending chunk as a task of a dask.distributed cluster; results written here."""
+    require("distributed", "a sweep on a dask cluster")
     from distributed import Client, as_completed
 
     own = client is None

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from limbsim._extras import require
 from limbsim.errors import InputError
 from limbsim.sweep.cluster import _run_dask
 from limbsim.sweep.compute import compute_chunk
@@ -83,6 +84,7 @@ def run_sweep(spec: str | os.PathLike[str] | Mapping[str, Any] | SweepPlan,
     log
         Where the plan's notes go (default: stderr when the progress bar is on).
     """
+    require("pyarrow", "limbsim sweep")
     start = time.perf_counter()
     plan = spec if isinstance(spec, SweepPlan) else load_spec(spec)
     if workers is not None and (not isinstance(workers, int) or workers < 1):

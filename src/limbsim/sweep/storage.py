@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from limbsim._extras import require
 from limbsim.errors import InputError
 from limbsim.sweep.plan import SweepPlan
 
@@ -105,6 +106,7 @@ def _jsonable(obj: Any) -> Any:
 
 def read_sweep(out_dir: str | os.PathLike[str]) -> Any:
     """All finished rows of a sweep directory as one :class:`pyarrow.Table`, sorted by run."""
+    require("pyarrow", "read_sweep")
     import pyarrow as pa
     import pyarrow.parquet as pq
 
