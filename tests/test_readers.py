@@ -331,3 +331,62 @@ def test_delimiters_that_hide_in_a_header_or_in_decimal_commas(tmp_path):
     path = write(tmp_path / "plain.tsv", "0,00\t12,5\n0,01\t13,0\n0,02\t13,5\n")
     trace = read_angle(path)
     assert trace.time_s.tolist() == [0.0, 0.01, 0.02] and trace.angle_deg[0] == 12.5
+
+
+# -- C3D, written by ezc3d -------------------------------------------------------------------
+def write_c3d(path, t, knee_deg, *, angle_units="deg", gap_at=None, analog_rate=1000.0):
+    """A motion-capture trial as Vicon's Plug-in Gait writes it: a marker (mm) and the right
+    knee's angles as a point (x = flexion), an analog channel at its own rate; the first frame
+    is not 0 (the trial was cropped)."""
+    ezc3d = pytest.importorskip("ezc3d")
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [RATE_HZ]
+    c["parameters"]["POINT"]["LABELS"]["value"] = ("RKNE", "RKneeAngles")
+    n = t.size
+    points = np.zeros((4, 2, n))
+    points[3] = 0.0  # residuals: valid
+    points[:3, 0] = [[250.0], [-80.0], [480.0]]
+    points[0, 1], points[1, 1], points[2, 1] = knee_deg, 0.1 * knee_deg, -2.0
+    if gap_at is not None:
+        points[:3, 1, gap_at] = np.nan
+    c["data"]["points"] = points
+    c.add_parameter("POINT", "ANGLES", ["RKneeAngles"])
+    c.add_parameter("POINT", "ANGLE_UNITS", [angle_units])
+    c["parameters"]["ANALOG"]["RATE"]["value"] = [analog_rate]
+    c["parameters"]["ANALOG"]["LABELS"]["value"] = ("Gonio",)
+    c["data"]["analogs"] = np.zeros((1, 1, int(round(n * analog_rate / RATE_HZ))))
+    c["header"]["points"]["first_frame"] = 20
+    c.write(str(path))
+    return path
+
+
+def test_a_c3d_trial_reads_its_knee_angle_and_time(tmp_path, capsys):
+    """The knee angle of a C3D file (float32 in the file) at the point rate, time from its first
+    frame; `limbsim analyze pendulum` on it gives the CSV's metrics."""
+    t, y = swing()
+    path = write_c3d(tmp_path / "trial.c3d", t, y)
+    trace = read_angle(path, "RKneeAngles_x")
+    assert trace.unit == "deg"
+    np.testing.assert_allclose(trace.time_s, t + 20 / RATE_HZ, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(trace.angle_deg, y, rtol=0, atol=1e-5)  # float32 storage
+    assert main(["analyze", "pendulum", str(path), "--angle-column", "RKneeAngles_x",
+                 "--json"]) == 0
+    from_c3d = json.loads(capsys.readouterr().out)
+    csv = write(tmp_path / "trial.csv", "time_s,knee_deg\n"
+                + lines(trace.time_s, trace.angle_deg, fmt="{:.17g},{:.17g}"))
+    assert main(["analyze", "pendulum", str(csv), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == from_c3d
+    radians = read_angle(write_c3d(tmp_path / "rad.c3d", t, np.radians(y), angle_units="rad"),
+                         "RKneeAngles_x")
+    np.testing.assert_allclose(radians.angle_deg, y, rtol=0, atol=1e-4)
+
+
+def test_a_c3d_gap_or_missing_channel_is_named(tmp_path):
+    t, y = swing()
+    with pytest.raises(InputError) as info:
+        read_angle(write_c3d(tmp_path / "gap.c3d", t, y, gap_at=37), "RKneeAngles_x")
+    assert info.value.field.endswith("gap.c3d:RKneeAngles_x, frame 38")
+    with pytest.raises(InputError) as info:
+        read_angle(write_c3d(tmp_path / "t.c3d", t, y), "Gonio")
+    assert "RKneeAngles_x" in info.value.allowed and "Gonio" in info.value.hint
+    assert "1000 Hz" in info.value.hint

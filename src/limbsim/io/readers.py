@@ -22,6 +22,14 @@ Files
   counting the time column as OpenSim does), then the column labels and the rows, tab- or
   space-separated. Files written by OpenSim's ``STOFileAdapter`` (version 3) and ``Storage``
   (version 1) and limbsim's own :func:`limbsim.io.export.storage.write_sto` read as they are.
+- **C3D** (``.c3d``, motion-capture systems' binary format, read with ``ezc3d``: the ``c3d``
+  extra): the 3-D points at the point rate, each as three columns ``<label>_x``, ``_y``, ``_z``
+  (the joint angles a Vicon Plug-in Gait model writes are points too: ``RKneeAngles_x`` is the
+  right knee's flexion), after a ``time_s`` column from the first frame and the rate; analog
+  channels are columns too when sampled at the point rate (others are listed in the error of
+  a missing column). The angles' unit is the ``POINT:ANGLE_UNITS`` parameter (degrees when
+  absent, as the C3D standard has it). A gap (a missing marker: NaN) is an error where that
+  column is read, never filled.
 
 Columns
 -------
@@ -58,6 +66,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -130,7 +139,8 @@ class Table:
     def where(self, column: str | None = None, line: int | None = None) -> str:
         """The field of an error: ``path``, ``path:column``, ``path:column, line N``."""
         text = str(self.path) + (f":{column}" if column is not None else "")
-        return text + (f", line {line}" if line is not None else "")
+        row = "frame" if self.path.suffix.lower() == ".c3d" else "line"
+        return text + (f", {row} {line}" if line is not None else "")
 
     def column(self, key: str | int, what: str = "column") -> str:
         """The name of the column ``key`` names (a name, or a number counting from 1)."""
@@ -147,7 +157,9 @@ class Table:
             return self._unique(self.names[number - 1], what)
         raise InputError(self.where(str(key)), key,
                          f"one of the columns {_listing(self.names)}, or a column number 1 to "
-                         f"{len(self.names)}", f"no {what} of that name or number in the file")
+                         f"{len(self.names)}", f"no {what} of that name or number in the file"
+                         + (f"; {self.metadata['analog_not_read']}"
+                            if "analog_not_read" in self.metadata else ""))
 
     def _unique(self, name: str, what: str) -> str:
         if self.names.count(name) > 1:
@@ -395,6 +407,8 @@ def _angle_unit(table: Table, name: str, unit: str | None) -> tuple[str, str]:
 def read_table(path: str | os.PathLike[str], *, field: str = "path") -> Table:
     """Parse a delimited text or OpenSim file into a :class:`Table` (no number read yet)."""
     p = Path(path)
+    if p.suffix.lower() == ".c3d":
+        return _c3d_table(p, field)
     lines = _text_lines(p, field)
     if _is_storage(p, lines):
         return _storage_table(p, lines)
@@ -418,6 +432,53 @@ def read_table(path: str | os.PathLike[str], *, field: str = "path") -> Table:
     table = Table(p, names, rows, numbers, delimiter, has_header, False, {})
     _check_rows(table, header_line)
     return table
+
+
+def _c3d_table(p: Path, field: str) -> Table:
+    """A C3D file's points (and analog channels at the point rate) as a table (module docstring)."""
+    from limbsim._extras import require
+
+    ezc3d = require("ezc3d", "reading a .c3d file")
+    where = str(p) if field == "path" else f"{field}: {p}"
+    if not p.is_file():
+        raise InputError(where, "no such file", "an existing .c3d file")
+    try:
+        c3d = ezc3d.c3d(str(p))
+    except (RuntimeError, OSError, ValueError) as exc:
+        raise InputError(where, "an unreadable file", "a C3D file ezc3d can read",
+                         str(exc).strip()[:200]) from None
+    header, params = c3d["header"]["points"], c3d["parameters"]
+
+    def value(group: str, name: str) -> list[Any]:
+        return list(params.get(group, {}).get(name, {}).get("value", []))
+
+    rate = float(header["frame_rate"])
+    if not rate > 0.0:
+        raise InputError(f"{where}:POINT:RATE", rate, "a positive rate, Hz")
+    points = np.asarray(c3d["data"]["points"], dtype=np.float64)
+    n = points.shape[2]
+    t = (int(header["first_frame"]) + np.arange(n)) / rate
+    names, columns = ["time_s"], [t]
+    for k, label in enumerate(value("POINT", "LABELS")[:points.shape[1]]):
+        for axis, row in zip("xyz", points[:3, k], strict=True):
+            names.append(f"{label.strip()}_{axis}")
+            columns.append(row)
+    analogs = np.asarray(c3d["data"]["analogs"], dtype=np.float64)
+    analog_rate = float(c3d["header"]["analogs"]["frame_rate"] or 0.0)
+    others = []
+    for k, label in enumerate(value("ANALOG", "LABELS")[:analogs.shape[1]]):
+        if analog_rate == rate and analogs.shape[2] == n:
+            names.append(label.strip())
+            columns.append(analogs[0, k])
+        else:
+            others.append(label.strip())
+    units = [u.strip().lower() for u in value("POINT", "ANGLE_UNITS")]
+    metadata = {"inDegrees": "no" if units[:1] in (["rad"], ["radian"], ["radians"]) else "yes"}
+    if others:
+        metadata["analog_not_read"] = (f"analog channels at {analog_rate:g} Hz (points at "
+                                       f"{rate:g} Hz): " + ", ".join(others))
+    rows = [[repr(float(v)) for v in row] for row in np.column_stack(columns)]
+    return Table(p, _names(names), rows, list(range(1, n + 1)), "", True, False, metadata)
 
 
 def _text_lines(p: Path, field: str) -> list[str]:
