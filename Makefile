@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/demo
 
-.PHONY: setup demo test lint bench validate clean
+.PHONY: setup demo test lint bench validate docs clean
 
 setup: $(STAMP)
 
@@ -24,7 +24,7 @@ demo: $(STAMP)
 	$(BIN)/limbsim demo --out $(OUT)
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests examples benchmarks validation
+	$(BIN)/ruff check src tests examples benchmarks validation docs
 	$(BIN)/mypy
 
 test: lint
@@ -40,5 +40,10 @@ bench: $(STAMP)
 validate: $(STAMP)
 	$(BIN)/python -m validation --out docs/validation.md
 
+# site/: the documentation (mkdocs.yml), warnings as errors; its reference pages and tutorial
+# outputs are generated from the code at build time (docs/_hooks/generate.py).
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
 clean:
-	rm -rf $(VENV) out .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) out site .pytest_cache .mypy_cache .ruff_cache

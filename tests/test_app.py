@@ -595,7 +595,13 @@ def test_openapi_schema_documents_the_scenario_body(client: TestClient) -> None:
     assert {p["name"] for p in simulate["parameters"]} == {"max_samples", "encoding"}
     ok = simulate["responses"]["200"]["content"]["application/json"]["schema"]
     assert ok == {"$ref": "#/components/schemas/SimulateResponse"}
-    assert client.get("/docs").status_code == 200
+    page = client.get("/docs")
+    assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+    # every operation and schema is on the page, and nothing is loaded from elsewhere
+    for path in schema["paths"]:
+        assert path in page.text
+    assert "id='schema-Scenario'" in page.text and "<script" not in page.text
+    assert "http://" not in page.text and "https://" not in page.text
 
 
 # --------------------------------------------------------------------------------------------

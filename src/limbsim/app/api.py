@@ -5,7 +5,9 @@ Start it with ``limbsim gui [--host 127.0.0.1] [--port 8050] [--open]`` (or
 interface by default. The request and response shapes are in :mod:`limbsim.app.payloads`, the
 budgets in :mod:`limbsim.app.budget`, the work behind each endpoint in :mod:`limbsim.app.answers`.
 
-JSON API (the OpenAPI schema is at ``/openapi.json``, interactive docs at ``/docs``):
+JSON API (the OpenAPI schema is at ``/openapi.json``; ``/docs`` is a reference page rendered
+from it on the server, with nothing loaded from the network, where FastAPI's Swagger UI would
+load its scripts from a CDN and stay blank offline):
 
 ==========================  ======================================================================
 ``GET  /api/health``        ``{"status": "ok", "version", "kernels_ready"}``
@@ -261,6 +263,67 @@ def _plotly_js() -> Path:
     return path
 
 
+def api_page(schema: dict[str, Any]) -> str:
+    """The ``/docs`` page: every operation of the OpenAPI ``schema`` (method, path, summary,
+    description, parameters, request body and responses, with the schemas they refer to linked
+    to their definitions below), as plain HTML."""
+    import html
+
+    esc = html.escape
+
+    def ref(obj: Any) -> str:
+        if isinstance(obj, dict) and "$ref" in obj:
+            name = obj["$ref"].rpartition("/")[2]
+            return f"<a href='#schema-{esc(name)}'>{esc(name)}</a>"
+        if isinstance(obj, dict) and obj.get("type") == "array":
+            return "array of " + ref(obj.get("items", {}))
+        if isinstance(obj, dict) and ("anyOf" in obj or "oneOf" in obj):
+            return " or ".join(ref(o) for o in obj.get("anyOf", obj.get("oneOf", [])))
+        return esc(str(obj.get("type", "object"))) if isinstance(obj, dict) else esc(str(obj))
+
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{esc(schema['info']['title'])}"
+             " API</title><style>body{font-family:sans-serif;max-width:60em;margin:2em auto;"
+             "line-height:1.4}code,pre{background:#f4f4f4}th{text-align:left}td,th{padding:2px 8px;"
+             "vertical-align:top}h3{margin-bottom:0.2em}</style></head><body>",
+             f"<h1>{esc(schema['info']['title'])} {esc(schema['info']['version'])} API</h1>",
+             f"<p>{esc(schema['info'].get('description', ''))} The machine-readable schema: "
+             "<a href='/openapi.json'>/openapi.json</a>.</p>"]
+    for path, operations in schema.get("paths", {}).items():
+        for method, op in operations.items():
+            parts.append(f"<h3><code>{esc(method.upper())} {esc(path)}</code> "
+                         f"{esc(op.get('summary', ''))}</h3>")
+            if op.get("description"):
+                parts.append(f"<p>{esc(op['description'])}</p>")
+            params = op.get("parameters", [])
+            if params:
+                rows = "".join(f"<tr><td><code>{esc(p['name'])}</code></td><td>{esc(p['in'])}</td>"
+                               f"<td>{ref(p.get('schema', {}))}</td>"
+                               f"<td>{esc(p.get('description', ''))}</td></tr>" for p in params)
+                parts.append(f"<table><tr><th>parameter</th><th>in</th><th>type</th><th></th></tr>"
+                             f"{rows}</table>")
+            body = op.get("requestBody", {}).get("content", {})
+            for media, content in body.items():
+                parts.append(f"<p>body ({esc(media)}): {ref(content.get('schema', {}))}</p>")
+            answers = ", ".join(
+                f"{esc(code)} " + "; ".join(ref(c.get("schema", {})) for c in r.get("content", {}).values())
+                for code, r in op.get("responses", {}).items())
+            parts.append(f"<p>responses: {answers}</p>")
+    parts.append("<h2>Schemas</h2>")
+    for name, definition in schema.get("components", {}).get("schemas", {}).items():
+        parts.append(f"<h3 id='schema-{esc(name)}'>{esc(name)}</h3>")
+        if definition.get("description"):
+            parts.append(f"<p>{esc(definition['description'])}</p>")
+        props = definition.get("properties", {})
+        if props:
+            required = set(definition.get("required", []))
+            rows = "".join(f"<tr><td><code>{esc(k)}</code>{' (required)' if k in required else ''}"
+                           f"</td><td>{ref(v)}</td><td>{esc(str(v.get('description', '')))}</td></tr>"
+                           for k, v in props.items())
+            parts.append(f"<table>{rows}</table>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
 def _install_openapi(app: FastAPI, scenario_bodies: tuple[str, ...]) -> None:
     """Make the schema show the scenario schema as the request body of ``scenario_bodies``."""
     from limbsim.model.scenario import Scenario
@@ -301,7 +364,7 @@ def create_app(time_budget_s: float = TIME_BUDGET_S) -> FastAPI:
 
     if not (math.isfinite(time_budget_s) and time_budget_s > 0):
         raise InputError("--time-budget-s", time_budget_s, "a number of seconds above 0")
-    app = FastAPI(title="limbsim", version=__version__,
+    app = FastAPI(title="limbsim", version=__version__, docs_url=None, redoc_url=None,
                   description="Subject-specific limb models: edit a scenario, simulate it, "
                               "look at the result. See limbsim.app.api for the contract.")
     app.add_exception_handler(RequestValidationError, _request_error)
@@ -309,6 +372,10 @@ def create_app(time_budget_s: float = TIME_BUDGET_S) -> FastAPI:
     app.add_exception_handler(Unavailable, lambda request, exc: _unavailable(exc))
     app.add_middleware(BodyRules)
     gate = app.state.gate = Gate(time_budget_s)
+
+    @app.get("/docs", include_in_schema=False)
+    def docs() -> Response:
+        return Response(api_page(app.openapi()), media_type="text/html")
 
     @app.get("/api/health", response_model=Health, tags=["api"])
     def health() -> Health:
