@@ -780,6 +780,22 @@ def _scenario_and_opensim(osim: Any, scenario: str, model: Any, state: Any) -> t
     return ours, np.array(theirs)
 
 
+def test_the_seeds_knee_extension_round_trips_with_opensims_muscle(osim: Any, tmp_path: Path,
+                                                                    capsys: pytest.CaptureFixture[str]
+                                                                    ) -> None:
+    """limbsim export knee-extension-opensim: the seed's FES extension (trapezoid stimulus) with
+    OpenSim's DeGrooteFregly2016Muscle is written whole, and OpenSim's run of the file follows
+    limbsim's knee to 1e-6 rad over its 5 s: the lift, the hold and the fall after the stimulus."""
+    out = tmp_path / "extension.osim"
+    assert cli_main(["-q", "export", "knee-extension-opensim", "--out", str(out)]) == 0
+    assert "not exported" not in capsys.readouterr().err + out.read_text()
+    model, state, warnings = load_model(osim, out)
+    assert warnings == "" and model.getMuscles().getSize() == 1
+    ours, theirs = _scenario_and_opensim(osim, "knee-extension-opensim", model, state)
+    assert ours.min() < math.radians(30.0) and ours[-1, 0] > math.radians(60.0)
+    assert np.abs(theirs - ours).max() <= MUSCLE_ANGLE_TOL_RAD
+
+
 def test_export_carries_the_arms_biceps_and_triceps(osim: Any, tmp_path: Path) -> None:
     """limbsim export elbow-fes-flexion: the arm chain with a flexor (biceps) and an extensor
     (triceps) of the elbow; OpenSim follows every joint of limbsim's 5 s run to 1e-6 rad."""

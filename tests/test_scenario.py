@@ -39,7 +39,8 @@ from limbsim.model.subject import Subject
 BUILTINS = ("arm-active-1", "arm-active-2", "arm-active-3", "arm-passive-normal",
             "arm-passive-overdamped", "arm-passive-underdamped", "elbow-fes-flexion",
             "knee-cocontraction",
-            "knee-extension", "knee-extension-course", "knee-hold", "knee-pendulum", "knee-pendulum-child",
+            "knee-extension", "knee-extension-course", "knee-extension-opensim", "knee-hold",
+            "knee-pendulum", "knee-pendulum-child",
             "knee-pendulum-spastic", "knee-spherical-swing",
             "leg-passive")
 

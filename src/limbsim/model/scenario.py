@@ -108,6 +108,7 @@ leg-passive                leg   passive swing from a raised thigh (hip 45 deg),
 knee-pendulum              knee  pendulum test: passive knee (Davy & Audu 1987) released from extension
 knee-extension             knee  active FES knee extension: stimulated quadriceps (course muscle chain)
 knee-extension-course      knee  the course GUI's active test values (c 6, k 5/9.8/11/21.8) with fixed physics
+knee-extension-opensim     knee  the FES extension with OpenSim's own muscle (.osim round trip)
 knee-hold                  knee  closed-loop FES: PID on the knee angle holds 30 deg
 knee-cocontraction         knee  two channels: quadriceps, then hamstrings co-contracting (De Groote)
 elbow-fes-flexion          arm   two channels: biceps flexes the elbow, then triceps co-contracts
