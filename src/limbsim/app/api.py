@@ -278,7 +278,7 @@ def api_page(schema: dict[str, Any]) -> str:
         if isinstance(obj, dict) and obj.get("type") == "array":
             return "array of " + ref(obj.get("items", {}))
         if isinstance(obj, dict) and ("anyOf" in obj or "oneOf" in obj):
-            return " or ".join(ref(o) for o in obj.get("anyOf", obj.get("oneOf", [])))
+            return " or ".join(ref(o) for o in (obj.get("anyOf") or obj.get("oneOf") or []))
         return esc(str(obj.get("type", "object"))) if isinstance(obj, dict) else esc(str(obj))
 
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{esc(schema['info']['title'])}"

@@ -237,7 +237,7 @@ def _run_run(args: argparse.Namespace) -> int:
         raise InputError("--fps", args.fps, "1 to 240")
     result = run(args.scenario, args.overrides, raise_on_divergence=False)
     files = write_run(result, args.out, figures=not args.no_figures, formats=formats,
-                      animate=args.animate, fps=args.fps)
+                      animate=args.animate, fps=args.fps, progress=not args.quiet)
     _print_run(result, files)
     if not result.ok:
         print(f"{PROG}: error: {result.message}", file=sys.stderr)
@@ -840,8 +840,12 @@ def build_parser() -> argparse.ArgumentParser:
         "Subject-specific human limb models (arm, leg, seated knee) from body mass and height. "
         "SI units inside; angles in degrees only where an option's name says so."))
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
-    parser.add_argument("-q", "--quiet", action="store_true",
-                        help="no notices on stderr (compiling, progress); errors still show")
+    noise = parser.add_mutually_exclusive_group()
+    noise.add_argument("-q", "--quiet", action="store_true",
+                       help="no notices on stderr (compiling, progress); errors still show")
+    noise.add_argument("-v", "--verbose", action="store_true",
+                       help="also say what is read and loaded: the columns and units taken from "
+                            "a file, each model's kernel file and cache")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for cmd in COMMANDS:
@@ -868,8 +872,9 @@ def _message(exc: InputError, args: argparse.Namespace) -> str:
     return str(InputError(option, exc.value, exc.allowed, exc.hint))
 
 
-def _show_notices(show: bool) -> None:
-    """limbsim's INFO log lines (a first run's "compiling ...") on stderr as ``limbsim: ...``."""
+def _show_notices(show: bool, verbose: bool = False) -> None:
+    """limbsim's INFO log lines (a first run's "compiling ...") on stderr as ``limbsim: ...``;
+    its DEBUG lines too with ``verbose``."""
     import logging
 
     class Stderr(logging.Handler):
@@ -881,7 +886,7 @@ def _show_notices(show: bool) -> None:
     log = logging.getLogger(PROG)
     if not any(type(h).__name__ == "Stderr" for h in log.handlers):
         log.addHandler(Stderr())
-    log.setLevel(logging.INFO if show else logging.WARNING)
+    log.setLevel(logging.DEBUG if verbose else logging.INFO if show else logging.WARNING)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -901,7 +906,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except SystemExit as exc:  # --help and --version print and exit(0)
         return exc.code if isinstance(exc.code, int) else 0
-    _show_notices(not args.quiet)
+    _show_notices(not args.quiet, args.verbose)
     try:
         code: int = args._run(args)
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush

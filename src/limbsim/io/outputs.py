@@ -63,10 +63,12 @@ def analyse(result: Result) -> Any:
 
 def write_run(result: Result, out_dir: str | Path, *, figures: bool = True,
               formats: Sequence[str] = ("png",), animate: str | None = None, fps: int = 30,
-              more: Sequence[tuple[str, Callable[[Path], Any]]] = ()) -> list[Path]:
+              more: Sequence[tuple[str, Callable[[Path], Any]]] = (),
+              progress: bool = False) -> list[Path]:
     """Write ``result`` into ``out_dir`` (created), atomically as the module docstring says;
     returns the files written. ``more``: (file name, writer of that path) of files that belong
-    to the run (``limbsim optimize``'s controls and history), staged and listed with the others.
+    to the run (``limbsim optimize``'s controls and history), staged and listed with the others;
+    ``progress`` shows the animation's frames on stderr.
     A failing figure or animation loses nothing: the files staged so far are published with the
     summary, then the error is raised."""
     if not str(out_dir):
@@ -97,7 +99,7 @@ def write_run(result: Result, out_dir: str | Path, *, figures: bool = True,
             from limbsim.views.animation import animate as make_animation
 
             names.append(make_animation(result.columns, model, stage / f"animation.{animate}",
-                                        fmt=animate, fps=fps).name)
+                                        fmt=animate, fps=fps, progress=progress).name)
     finally:
         _publish(result, stage, out_dir, names)
     return [out_dir / name for name in [*names[:1], "summary.json", *names[1:]]]

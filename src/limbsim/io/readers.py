@@ -60,6 +60,7 @@ header, an empty file, a header that contradicts the table.
 from __future__ import annotations
 
 import csv
+import logging
 import math
 import os
 import re
@@ -74,6 +75,7 @@ from numpy.typing import NDArray
 from limbsim.errors import InputError
 
 Array = NDArray[np.float64]
+_log = logging.getLogger("limbsim")
 
 #: Suffixes of OpenSim's motion and storage files.
 STORAGE_SUFFIXES = (".mot", ".sto")
@@ -344,6 +346,9 @@ def read_angle(path: str | os.PathLike[str], angle_column: str | int | None = No
     if flexion_negative:
         values = -values
     angle = values if unit == "deg" else values * (180.0 / math.pi)
+    _log.debug("read %s: %d samples, time %s, angle %r in %s (from the %s)%s", table.path,
+               time_s.size, time_name or "from the rate", name, unit, unit_from,
+               ", negated" if flexion_negative else "")
     return AngleTrace(table.path, time_s, angle, values, unit, unit_from, time_name, name)
 
 

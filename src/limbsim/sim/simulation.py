@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 import threading
 from collections.abc import Mapping, Sequence
@@ -35,6 +36,8 @@ from limbsim.physics.terms import coupled as coupled_term
 from limbsim.physics.terms.muscle import MUSCLE_ROW, STIM_ROW
 from limbsim.sim import solvers
 from limbsim.sim.result import Result, build_columns
+
+_log = logging.getLogger("limbsim")
 
 _STATUS = {0: "completed", SETTLED: "settled", NONFINITE: "diverged", ENERGY_GROWTH: "diverged",
            SINGULAR: "singular"}
@@ -142,6 +145,8 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
     def columns_of(t: np.ndarray, x: np.ndarray) -> dict[str, np.ndarray]:
         return build_columns(km, chain.joints, names, t, x)
 
+    _log.debug("model %s, %s at dt %g s for %g s; kernels cached in %s", Structure.of(km).key(),
+               solver, dt, duration, codegen.cache_root())
     # a first run of this structure compiles the columns' kernels alongside the integrator
     with codegen.compiling_alongside(Structure.of(km), lambda: columns_of(np.zeros(1), x0[None])):
         out = solvers.integrate(km, x0, solver=solver, dt=dt, duration=duration,

@@ -39,6 +39,7 @@ from limbsim.errors import InputError, LimbsimError
 from limbsim.model.anthropometry import FOOT_ANKLE_FROM_HEEL, FOOT_ANKLE_HEIGHT
 from limbsim.model.chain import STANDARD_GRAVITY, Chain, SphericalKnee, build_chain, build_spherical_knee
 from limbsim.model.subject import Subject
+from limbsim.sweep.progress import Progress
 
 #: Thigh length as a fraction of body height when the table has no leg (Drillis & Contini via
 #: Winter Fig. 4.1: hip 0.530 H - knee 0.285 H).
@@ -200,7 +201,7 @@ def frame_times(time_s: np.ndarray, fps: float, speed: float = 1.0) -> np.ndarra
 
 def animate(columns: Mapping[str, np.ndarray], model_info: Mapping[str, Any],
             out_path: str | Path, *, fmt: str = "gif", fps: int = 30, speed: float = 1.0,
-            dpi: int = 80, size_in: float = 5.0) -> Path:
+            dpi: int = 80, size_in: float = 5.0, progress: bool = False) -> Path:
     """Write a stick-figure animation of a run.
 
     Parameters
@@ -220,6 +221,8 @@ def animate(columns: Mapping[str, np.ndarray], model_info: Mapping[str, Any],
         Simulated seconds per second of playback (1 = real time, 0.5 = slow motion).
     dpi, size_in
         Resolution and side of the square frame, inches.
+    progress
+        Show a progress bar of the frames on stderr (``limbsim run --animate`` does).
 
     Returns
     -------
@@ -242,8 +245,9 @@ def animate(columns: Mapping[str, np.ndarray], model_info: Mapping[str, Any],
     path.parent.mkdir(parents=True, exist_ok=True)
     model = model_from_info(model_info)
     times = frame_times(np.asarray(columns["time_s"], dtype=float), fps, speed)
+    bar = Progress(times.size, f"animation ({fmt})", unit="frames", enabled=progress)
     if isinstance(model, SphericalKnee):
-        _animate_spherical(columns, model, path, times, fmt, fps, dpi, size_in)
+        _animate_spherical(columns, model, path, times, fmt, fps, dpi, size_in, bar)
         return path
     chain = model
     frames = [frame_points(columns, chain, float(t)) for t in times]
@@ -286,11 +290,14 @@ def animate(columns: Mapping[str, np.ndarray], model_info: Mapping[str, Any],
                               for j in chain.joints)
             label.set_text(f"t = {t:6.3f} s\n{state} deg")
             writer.grab_frame()
+            bar.update(1)
+    bar.close()
     return path
 
 
 def _animate_spherical(columns: Mapping[str, np.ndarray], model: SphericalKnee, path: Path,
-                       times: np.ndarray, fmt: str, fps: int, dpi: int, size_in: float) -> None:
+                       times: np.ndarray, fmt: str, fps: int, dpi: int, size_in: float,
+                       bar: Progress) -> None:
     """The two-angle knee seen from the side (x, z) and from above (x, y)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -333,6 +340,8 @@ def _animate_spherical(columns: Mapping[str, np.ndarray], model: SphericalKnee, 
             label.set_text(f"t = {t:6.3f} s\ntheta {np.interp(t, time_s, theta):6.1f}, "
                            f"phi {np.interp(t, time_s, phi):7.1f} deg")
             writer.grab_frame()
+            bar.update(1)
+    bar.close()
 
 
 def _writer(fmt: str, fps: int) -> Any:
