@@ -88,8 +88,9 @@ def test_import_of_an_export_gives_the_same_chain(tmp_path: Path, kind: str) -> 
     path = tmp_path / f"{kind}.osim"
     path.write_text(chain_to_osim(chain, default_q_rad=[math.radians(10.0)] * chain.n))
     imp = segments_from_osim(path, kind)
-    assert imp.signs == (1,) * chain.n and imp.out_of_plane_m == 0.0
-    assert imp.initial_deg == pytest.approx((10.0,) * chain.n, rel=1e-14)
+    assert imp.signs == (1,) * chain.n and imp.out_of_plane_m < 1e-15
+    assert imp.zero_pose_deg == pytest.approx((0.0,) * chain.n, abs=1e-12)
+    assert imp.initial_deg == pytest.approx((10.0,) * chain.n, rel=1e-12)
     subject = Subject(80.0, 1.8, measured=imp.segments)
     again = build_chain(kind, subject, "winter")
     for a, b in zip(again.segments, chain.segments, strict=True):
@@ -103,13 +104,15 @@ def test_import_of_an_export_gives_the_same_chain(tmp_path: Path, kind: str) -> 
                                    rtol=1e-12, atol=1e-15)
 
 
-def _gait_leg(osim: Any) -> Any:
+def _gait_leg(osim: Any, knee_bend_deg: float = 0.0, ankle_tilt_deg: float = 0.0,
+              gravity: tuple[float, float, float] = (0.0, -9.80665, 0.0)) -> Any:
     """A right leg as OpenSim's gait models build it: pelvis welded 1 m up, hip and ankle pins
     about +z, a knee pin whose positive coordinate extends (flexion negative), a patella welded
     to the tibia, talus + calcaneus + toes (two welds), body frames turned against their joint
-    frames, COMs off the segment axes."""
+    frames, COMs off the segment axes. ``knee_bend_deg`` flexes the tibia in the zero pose (the
+    ankle placed behind the knee's line), ``ankle_tilt_deg`` turns the ankle's axis out of z."""
     m = osim.Model()
-    m.setGravity(osim.Vec3(0, -9.80665, 0))
+    m.setGravity(osim.Vec3(*gravity))
 
     def body(name: str, mass: float, com: tuple[float, float, float],
              inertia: tuple[float, ...]) -> Any:
@@ -131,13 +134,14 @@ def _gait_leg(osim: Any) -> Any:
     calcn = body("calcn", 1.2, (0.1, 0.03, 0.0), (0.0014, 0.0039, 0.0041, 0, 0, 0))
     toes = body("toes", 0.2, (0.035, 0.006, 0.0), (1e-4, 2e-4, 1e-4, 0, 0, 0))
     hip_in_pelvis, knee_in_femur = (-0.07, -0.08, 0.0), rz(a_femur, (0.0, -0.41))
-    ankle_in_tibia = rz(a_tibia, (0.0, -0.43))
+    bend = math.radians(knee_bend_deg)  # flexion turns the shank backwards: ankle to -x
+    ankle_in_tibia = rz(a_tibia, (-0.43 * math.sin(bend), -0.43 * math.cos(bend)))
 
     def pin(name: str, parent: Any, at: tuple[float, float, float], child: Any, turn: float,
-            coord: str) -> None:
+            coord: str, tilt: float = 0.0) -> None:
         # the child's joint frame is turned by `turn` in the child body: body = parent frame - turn
-        j = osim.PinJoint(name, parent, osim.Vec3(*at), osim.Vec3(0, 0, 0), child,
-                          osim.Vec3(0, 0, 0), osim.Vec3(0, 0, turn))
+        j = osim.PinJoint(name, parent, osim.Vec3(*at), osim.Vec3(tilt, 0, 0), child,
+                          osim.Vec3(0, 0, 0), osim.Vec3(tilt, 0, turn))
         j.upd_coordinates(0).setName(coord)
         m.addJoint(j)
 
@@ -147,7 +151,8 @@ def _gait_leg(osim: Any) -> Any:
     pin("knee_r", femur, knee_in_femur, tibia, a_femur - a_tibia, "knee_angle_r")
     m.addJoint(osim.WeldJoint("patellofemoral_r", tibia, osim.Vec3(*rz(a_tibia, (0.05, -0.02))),
                               osim.Vec3(0, 0, 0), patella, osim.Vec3(0, 0, 0), osim.Vec3(0, 0, 0)))
-    pin("ankle_r", tibia, ankle_in_tibia, talus, a_tibia, "ankle_angle_r")
+    pin("ankle_r", tibia, ankle_in_tibia, talus, a_tibia, "ankle_angle_r",
+        math.radians(ankle_tilt_deg))
     m.addJoint(osim.WeldJoint("subtalar_r", talus, osim.Vec3(-0.05, -0.04, 0), osim.Vec3(0, 0, 0),
                               calcn, osim.Vec3(0, 0, 0), osim.Vec3(0, 0, 0)))
     m.addJoint(osim.WeldJoint("mtp_r", calcn, osim.Vec3(0.18, -0.002, 0), osim.Vec3(0, 0, 0),
@@ -156,33 +161,63 @@ def _gait_leg(osim: Any) -> Any:
     return m
 
 
-def test_import_matches_opensims_mass_matrix_of_a_gait_style_leg(tmp_path: Path) -> None:
-    """limbsim's M(q) of the imported leg equals OpenSim's calcM of the file, with the knee's
-    coordinate mapped by its sign (-1), to 1e-12 relative, on random configurations."""
+@pytest.mark.parametrize("bend_deg", [0.0, 7.0])
+def test_import_matches_opensims_dynamics_of_a_gait_style_leg(tmp_path: Path,
+                                                              bend_deg: float) -> None:
+    """limbsim's M(q) and gravity moments of the imported leg equal OpenSim's (calcM, and the
+    inverse dynamics at rest) of the file, with the coordinates mapped by their signs (the
+    knee's -1) and zero-pose offsets (a knee bent in the zero pose), to 1e-12 relative, on
+    random configurations."""
     pytest.importorskip("opensim")
     osim = import_opensim()
     path = tmp_path / "gait_leg.osim"
-    _gait_leg(osim).printToXML(str(path))
+    _gait_leg(osim, knee_bend_deg=bend_deg).printToXML(str(path))
     imp = segments_from_osim(path, "leg", ("hip_r", "knee_r", "ankle_r"))
     assert imp.signs == (1, -1, 1)
-    assert max(abs(b) for b in imp.zero_pose_bend_deg) < 1e-12
-    assert imp.gravity_m_s2 == 9.80665
+    assert imp.zero_pose_deg == pytest.approx((0.0, bend_deg, 0.0), abs=1e-9)  # the foot: by definition
+    assert imp.gravity_m_s2 == 9.80665 and max(imp.axis_tilt_deg) < 1e-9
     assert imp.segments[1].mass_kg == pytest.approx(3.49, rel=1e-14)  # the patella's mass too
     chain = build_chain("leg", Subject(80.0, 1.8, measured=imp.segments), "winter",
                         imp.gravity_m_s2)
     model = osim.Model(str(path))
     state = model.initSystem()
     coords = [model.getCoordinateSet().get(c) for c in imp.coordinates]
-    signs = np.array(imp.signs, dtype=float)
+    signs, zero = np.array(imp.signs, dtype=float), np.radians(imp.zero_pose_deg)
+    S = np.diag(signs)
+    solver = osim.InverseDynamicsSolver(model)
     for q in random_configurations(chain, count=6, seed=5):
-        for c, v in zip(coords, signs * q, strict=True):
+        for c, v in zip(coords, signs * (q - zero), strict=True):  # clinical -> coordinate
             c.setValue(state, float(v), False)
+            c.setSpeedValue(state, 0.0)
         model.realizePosition(state)
         M = osim.Matrix()
         model.getMatterSubsystem().calcM(state, M)
         got = np.array([[M.get(i, j) for j in range(3)] for i in range(3)])
-        expected = np.diag(signs) @ joint_mass_matrix(chain, q) @ np.diag(signs)
+        expected = S @ joint_mass_matrix(chain, q) @ S
         assert np.abs(got - expected).max() <= 1e-12 * np.abs(expected).max(), (got, expected)
+        model.realizeVelocity(state)
+        held = solver.solve(state, osim.Vector(3, 0.0))  # the moments that hold q at rest
+        theta = chain.segment_angles(q)
+        _, G = chain.bias(theta, np.zeros(3))
+        tau = np.linalg.solve(chain.joint_jacobian().T, G)  # J^T tau = G at rest
+        np.testing.assert_allclose([held.get(i) for i in range(3)], S @ tau, rtol=1e-12,
+                                   atol=1e-12 * np.abs(tau).max())
+
+
+@pytest.mark.parametrize(("kwargs", "joints", "field", "words"), [
+    ({"ankle_tilt_deg": 5.0}, ("hip_r", "knee_r", "ankle_r"), "--joints", "not planar"),
+    ({"gravity": (0.0, 0.0, -9.81)}, ("hip_r", "knee_r", "ankle_r"), "gravity", "-y"),
+    ({}, (), "--joints", "hip_r, knee_r, ankle_r"),  # the knee model: which of three joints?
+])
+def test_an_import_that_limbsim_cannot_represent_is_refused(tmp_path: Path, kwargs: dict[str, Any],
+                                                            joints: tuple[str, ...], field: str,
+                                                            words: str) -> None:
+    pytest.importorskip("opensim")
+    path = tmp_path / "leg.osim"
+    _gait_leg(import_opensim(), **kwargs).printToXML(str(path))
+    with pytest.raises(InputError) as info:
+        segments_from_osim(path, "leg" if joints else "knee", joints)
+    assert field in info.value.field and words in str(info.value)
 
 
 def test_cli_import_writes_a_scenario_that_runs(tmp_path: Path, capsys: Any) -> None:
@@ -195,7 +230,9 @@ def test_cli_import_writes_a_scenario_that_runs(tmp_path: Path, capsys: Any) -> 
     assert cli_main(["import", str(path), "--model", "knee", "--joints", "knee_r", "--height", "1.8",
                      "--mass", "80", "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "knee_r" in text and "-1" in text
+    row = next(line.split() for line in text.splitlines() if line.startswith("knee_r"))
+    assert row[1:4] == ["knee_angle_r", "-1", "0.00"]  # coordinate, sign, zero-pose angle
+    assert "body mass: 80 kg" not in text
     sc = load_scenario(str(out))
     (seg,) = build_chain("knee", sc.to_subject()).segments
     assert seg.mass_kg == pytest.approx(3.4 + 0.09 + 0.1 + 1.2 + 0.2, rel=1e-14)

@@ -572,7 +572,13 @@ def _add_import_arguments(p: argparse.ArgumentParser) -> None:
                    help="the file's joints for the model's, proximal to distal (default: the "
                         "one-coordinate joints out from the ground), e.g. knee_r for "
                         "OpenSim's gait models")
-    _add_body_arguments(p)
+    p.add_argument("--height", type=float, required=True, metavar="M",
+                   help="body height in metres (the subject of the scenario)")
+    p.add_argument("--mass", type=float, default=None, metavar="KG",
+                   help="body mass in kilograms (default: the mass of every body of the file)")
+    p.add_argument("--segments", default="winter", metavar="TABLE",
+                   help="anthropometric table for what the file does not give: the last "
+                        "segment's length (default: winter)")
     p.add_argument("--out", required=True, metavar="FILE.toml", help="the scenario to write")
 
 
@@ -582,28 +588,35 @@ def _run_import(args: argparse.Namespace) -> int:
 
     from limbsim.io.osim_import import scenario_dict, segments_from_osim
     from limbsim.model.scenario import scenario_from_dict, scenario_to_toml
+    from limbsim.model.subject import check_mass_kg
 
     joints = tuple(j.strip() for j in args.joints.split(",") if j.strip())
     imp = segments_from_osim(args.file, args.model, joints)
-    sc = scenario_from_dict(scenario_dict(imp, mass_kg=args.mass, height_m=args.height,
-                                          table=args.segments, source=Path(args.file).name))
+    mass = check_mass_kg(args.mass if args.mass is not None else imp.total_mass_kg, "--mass")
+    if args.mass is None:
+        print(f"body mass: {mass:.4g} kg, every body of the file (--mass to give another)")
+    sc = scenario_from_dict(scenario_dict(imp, mass_kg=mass,
+                                          height_m=args.height, table=args.segments,
+                                          source=Path(args.file).name))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(scenario_to_toml(sc))
     print(f"wrote {out} ({args.model} model; run it with: limbsim run {out})")
-    print(f"{'joint':12s} {'coordinate':16s} {'sign':>4s} {'segment':11s} {'mass kg':>8s} "
-          f"{'length m':>9s} {'com m':>8s} {'offset m':>9s} {'I kg m2':>10s}")
-    for joint, coord, sign, seg in zip(imp.joints, imp.coordinates, imp.signs, imp.segments,
-                                       strict=True):
+    print("clinical angle = sign x coordinate + zero (deg); the segments, SI units:")
+    print(f"{'joint':12s} {'coordinate':16s} {'sign':>4s} {'zero':>7s} {'segment':11s} "
+          f"{'mass kg':>8s} {'length m':>9s} {'com m':>8s} {'offset m':>9s} {'I kg m2':>10s}")
+    for k, seg in enumerate(imp.segments):
         length = f"{seg.length_m:9.4f}" if seg.length_m is not None else f"{'(table)':>9s}"
-        print(f"{joint:12s} {coord:16s} {sign:+4d} {seg.name:11s} {seg.mass_kg:8.4f} {length} "
+        print(f"{imp.joints[k]:12s} {imp.coordinates[k]:16s} {imp.signs[k]:+4d} "
+              f"{imp.zero_pose_deg[k]:7.2f} {seg.name:11s} {seg.mass_kg:8.4f} {length} "
               f"{seg.com_m:8.4f} {seg.com_offset_m:9.4f} {seg.inertia_kg_m2:10.5f}")
-    bends = ", ".join(f"{j} {b:.2f} deg" for j, b in zip(imp.joints[1:], imp.zero_pose_bend_deg,
-                                                          strict=True))
-    if bends:
-        print(f"bend between segment axes in the zero pose (limbsim's chain is straight): {bends}")
-    print(f"largest out-of-plane distance: {imp.out_of_plane_m:.4g} m (projected onto x-y); "
-          f"gravity {imp.gravity_m_s2:g} m/s^2; passive forces and muscles are not imported")
+    travel = ", ".join(f"{j} {v * 1000:.3g} mm/rad" for j, v in
+                       zip(imp.joints, imp.centre_travel_m_rad, strict=True) if v > 1e-9)
+    print(f"largest out-of-plane distance {imp.out_of_plane_m:.4g} m (projected onto x-y), "
+          f"axis tilt {max(imp.axis_tilt_deg):.3g} deg, gravity {imp.gravity_m_s2:g} m/s^2"
+          + (f"; joint centres that move with the angle (read in the zero pose): {travel}"
+             if travel else ""))
+    print("not imported: passive forces, muscles, contacts (add them as for any scenario)")
     return 0
 
 

@@ -644,16 +644,16 @@ def _measured(seg: Segment, subject: Subject) -> Segment:
     return seg
 
 
-def measured_problem(limb: str, subject: Subject) -> tuple[str, str, str] | None:
-    """(field, value, allowed) if a measured segment of ``subject`` is not one of ``limb``'s
-    (``knee-spherical`` has none: its axial inertia comes from the table's shank and foot)."""
-    names = SEGMENT_NAMES.get(limb, ())
+def check_measured(model: str, subject: Subject) -> None:
+    """Raise :class:`InputError` naming the field if a measured segment of ``subject`` is not
+    one of ``model``'s (``knee-spherical`` has none: its axial inertia comes from the table's
+    shank and foot)."""
+    names = SEGMENT_NAMES.get(model, ())
     for m in subject.measured:
         if m.name not in names:
-            allowed = (", ".join(names) + f" (the {limb} model's segments)" if names
-                       else f"no measured segments for {limb}")
-            return f"{m.field}.name", m.name, allowed
-    return None
+            allowed = (", ".join(names) + f" (the {model} model's segments)" if names
+                       else f"no measured segments for {model}")
+            raise InputError(f"{m.field}.name", m.name, allowed)
 
 
 #: de Leva (1996) Table 4, the shank's (KJC-LMAL) longitudinal radius of gyration about its CM,

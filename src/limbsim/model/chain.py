@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from limbsim.errors import InputError
-from limbsim.model.anthropometry import Segment, knee_axial_inertia, measured_problem, segments
+from limbsim.model.anthropometry import Segment, check_measured, knee_axial_inertia, segments
 from limbsim.model.subject import Subject
 from limbsim.physics import dynamics
 from limbsim.physics.model import joint_angles, segment_angles
@@ -47,8 +47,10 @@ MODEL_JOINTS: dict[str, tuple[str, ...]] = {
 KINDS = tuple(MODEL_JOINTS)
 
 _LIMB_OF = {"arm": "arm", "leg": "leg", "knee": "knee", "knee-spherical": "knee"}
-_SIGMA = {"arm": (1.0, 1.0, 1.0), "leg": (1.0, -1.0, 1.0), "knee": (-1.0,)}
-_BASE = {"arm": 0.0, "leg": 0.0, "knee": math.pi / 2.0}
+#: Each chain's joint signs and base angle: q_i = sigma_i (theta_i - theta_{i-1}), theta_0 = base
+#: (the seated knee's thigh is horizontal), theta from the downward vertical, counter-clockwise.
+JOINT_SIGNS = {"arm": (1.0, 1.0, 1.0), "leg": (1.0, -1.0, 1.0), "knee": (-1.0,)}
+BASE_RAD = {"arm": 0.0, "leg": 0.0, "knee": math.pi / 2.0}
 
 Array = NDArray[np.float64]
 
@@ -231,13 +233,12 @@ def build_chain(kind: str, subject: Subject, table: str = "winter",
     if kind not in MODEL_JOINTS or kind == "knee-spherical":
         raise InputError("model", kind, "arm, leg, knee (knee-spherical: build_spherical_knee)")
     g = check_gravity(gravity_m_s2)
-    problem = measured_problem(kind, subject)
-    if problem is not None:
-        raise InputError(*problem)
+    check_measured(kind, subject)
     segs = segments(table, kind, subject)
     A, B, Gs, Gk = chain_constants(segs, g)
     return Chain(kind=kind, table=table, subject=subject, segments=segs, joints=MODEL_JOINTS[kind],
-                 gravity_m_s2=g, sigma=_frozen(np.array(_SIGMA[kind])), base_rad=_BASE[kind],
+                 gravity_m_s2=g, sigma=_frozen(np.array(JOINT_SIGNS[kind])),
+                 base_rad=BASE_RAD[kind],
                  A=_frozen(A), B=_frozen(B), Gs=_frozen(Gs), Gk=_frozen(Gk))
 
 
@@ -385,9 +386,7 @@ def build_spherical_knee(subject: Subject, table: str = "winter",
     """The two-angle knee for ``subject`` (segment from ``table``'s knee): the rigid shank on a
     ball joint, or the course's equations for ``course``."""
     g = check_gravity(gravity_m_s2)
-    problem = measured_problem("knee-spherical", subject)
-    if problem is not None:
-        raise InputError(*problem)
+    check_measured("knee-spherical", subject)
     (seg,) = segments(table, "knee", subject)
     d2 = seg.com_m**2 + seg.com_offset_m**2
     D = seg.inertia_kg_m2 + seg.mass_kg * d2

@@ -293,9 +293,7 @@ class Scenario(_Table):
                 if not ok(value):
                     raise _Invalid(f"initial.{key}", value, allowed)
         subject = self.to_subject()  # each measured segment once
-        problem = anthropometry.measured_problem(self.model, subject)
-        if problem is not None:
-            raise InputError(*problem)
+        anthropometry.check_measured(self.model, subject)
         if subject.measured:  # a measured COM beyond its segment's length is named here
             anthropometry.segments(self.subject.segments, self.model, subject)
         if self.model == "knee-spherical":

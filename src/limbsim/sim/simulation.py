@@ -179,7 +179,9 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
                     joints=chain.joints, settle_time_s=out.settle_time_s, scenario=scenario)
     result.extra["model"] = {"kind": chain.kind, "table": chain.table,
                              "mass_kg": chain.subject.mass_kg, "height_m": chain.subject.height_m,
-                             "gravity_m_s2": chain.gravity_m_s2}
+                             "sex": chain.subject.sex, "gravity_m_s2": chain.gravity_m_s2,
+                             "measured": [{"name": m.name, **m.given()}
+                                          for m in chain.subject.measured]}
     # every integrated state at the last saved sample, by its spoken name (StateLayout)
     result.extra["final_states"] = {e.name: float(out.x[-1, e.offset]) for e in layout.entries}
     saturated = [j for j in chain.joints if f"{j}_active_saturated" in columns

@@ -25,6 +25,7 @@ GIF is written with Pillow, MP4 with ffmpeg (which must be installed).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import shutil
@@ -38,7 +39,7 @@ import numpy as np
 from limbsim.errors import InputError, LimbsimError
 from limbsim.model.anthropometry import FOOT_ANKLE_FROM_HEEL, FOOT_ANKLE_HEIGHT
 from limbsim.model.chain import STANDARD_GRAVITY, Chain, SphericalKnee, build_chain, build_spherical_knee
-from limbsim.model.subject import Subject
+from limbsim.model.subject import MeasuredSegment, Subject
 from limbsim.sweep.progress import Progress
 
 #: Thigh length as a fraction of body height when the table has no leg (Drillis & Contini via
@@ -83,8 +84,10 @@ def _geometry(kind: str, table: str, subject: Subject, gravity: float) -> LimbGe
     height = subject.height_m
     thigh, foot = THIGH_FRACTION * height, FOOT_FRACTION * height
     if kind in ("knee", "leg"):
+        # the seated knee's drawn thigh is the table's (its measured segment is the shank+foot)
+        leg_subject = subject if kind == "leg" else dataclasses.replace(subject, measured=())
         try:
-            leg = build_chain("leg", subject, table, gravity)
+            leg = build_chain("leg", leg_subject, table, gravity)
         except InputError:  # a table without a leg: Drillis & Contini proportions
             leg = None
         if leg is not None:
@@ -98,10 +101,13 @@ def limb_geometry(chain: Chain) -> LimbGeometry:
 
 
 def model_from_info(model_info: Mapping[str, Any]) -> Chain | SphericalKnee:
-    """The model of a run's ``model`` record (``Result.extra['model']``, ``summary.json``)."""
+    """The model of a run's ``model`` record (``Result.extra['model']``, ``summary.json``): the
+    subject's sex and measured segments too, where the record has them."""
     try:
         kind = str(model_info["kind"])
-        subject = Subject(float(model_info["mass_kg"]), float(model_info["height_m"]))
+        measured = tuple(MeasuredSegment(**m) for m in model_info.get("measured", ()))
+        subject = Subject(float(model_info["mass_kg"]), float(model_info["height_m"]),
+                          model_info.get("sex", "unspecified"), measured)
     except KeyError as exc:
         raise InputError("model_info", dict(model_info), "kind, mass_kg and height_m "
                          f"(missing {exc.args[0]!r})") from None
