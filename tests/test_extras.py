@@ -40,14 +40,15 @@ def _cli(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 def test_core_features_run_without_the_extras(tmp_path: Path) -> None:
-    """run (CSV, summary, figures), fit, inverse and export need no extra."""
+    """run (CSV, summary, figures), export and model need no extra, and none of them imports
+    one."""
     run = _cli("run", "knee-pendulum", "--out", str(tmp_path / "run"), "--set",
                "simulation.duration_s=3")
     assert run.returncode == 0, run.stderr
     assert "LEAKED []" in run.stdout
     assert (tmp_path / "run" / "knee.png").is_file()
     export = _cli("export", "knee-pendulum", "--out", str(tmp_path / "k.osim"))
-    assert export.returncode == 0, export.stderr
+    assert export.returncode == 0 and "LEAKED []" in export.stdout, export.stderr
     model = _cli("model", "arm", "--height", "1.7", "--mass", "70")
     assert model.returncode == 0 and "LEAKED []" in model.stdout
 

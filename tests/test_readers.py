@@ -385,8 +385,14 @@ def test_a_c3d_gap_or_missing_channel_is_named(tmp_path):
     t, y = swing()
     with pytest.raises(InputError) as info:
         read_angle(write_c3d(tmp_path / "gap.c3d", t, y, gap_at=37), "RKneeAngles_x")
-    assert info.value.field.endswith("gap.c3d:RKneeAngles_x, frame 38")
+    assert info.value.field.endswith("gap.c3d:RKneeAngles_x, frame 58")  # first frame 20 (0-based)
     with pytest.raises(InputError) as info:
         read_angle(write_c3d(tmp_path / "t.c3d", t, y), "Gonio")
     assert "RKneeAngles_x" in info.value.allowed and "Gonio" in info.value.hint
     assert "1000 Hz" in info.value.hint
+    with pytest.raises(InputError) as info:  # a marker's position is no angle
+        read_angle(write_c3d(tmp_path / "t.c3d", t, y), "RKNE_x")
+    assert "POINT:ANGLES (RKneeAngles_x, RKneeAngles_y, RKneeAngles_z)" in info.value.allowed
+    with pytest.raises(InputError) as info:
+        read_angle(write_c3d(tmp_path / "u.c3d", t, y, angle_units="grad"), "RKneeAngles_x")
+    assert info.value.field.endswith("u.c3d:POINT:ANGLE_UNITS") and info.value.value == "grad"

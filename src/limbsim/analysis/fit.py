@@ -559,7 +559,7 @@ def fit_pendulum(time_s: Sequence[float] | np.ndarray, knee_deg: Sequence[float]
     """
     from limbsim.analysis.pendulum import check_trace, find_release, pendulum_metrics
     from limbsim.model.scenario import Scenario, load_scenario
-    from limbsim.sweep.progress import Progress
+    from limbsim.progress import Progress
 
     t_start = time.perf_counter()
     t, y = check_trace(time_s, knee_deg)

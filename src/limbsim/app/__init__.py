@@ -12,6 +12,5 @@ Its packages are the ``app`` extra (``pip install 'limbsim[app]'``).
 
 from limbsim._extras import require
 
-for _package in ("fastapi", "uvicorn", "plotly"):
-    require(_package, "the browser app (limbsim gui, limbsim.app)")
+require("fastapi", "the browser app (limbsim gui, limbsim.app)")
 

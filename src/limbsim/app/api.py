@@ -277,6 +277,8 @@ def api_page(schema: dict[str, Any]) -> str:
             return f"<a href='#schema-{esc(name)}'>{esc(name)}</a>"
         if isinstance(obj, dict) and obj.get("type") == "array":
             return "array of " + ref(obj.get("items", {}))
+        if isinstance(obj, dict) and "enum" in obj:
+            return " | ".join(f"<code>{esc(str(v))}</code>" for v in obj["enum"])
         if isinstance(obj, dict) and ("anyOf" in obj or "oneOf" in obj):
             return " or ".join(ref(o) for o in (obj.get("anyOf") or obj.get("oneOf") or []))
         return esc(str(obj.get("type", "object"))) if isinstance(obj, dict) else esc(str(obj))

@@ -15,6 +15,7 @@ import webbrowser
 from collections.abc import Callable
 from types import FrameType
 
+from limbsim._extras import require
 from limbsim.app.answers import KERNELS_READY
 from limbsim.app.api import create_app
 from limbsim.app.budget import TIME_BUDGET_S
@@ -99,6 +100,8 @@ def serve(host: str = "127.0.0.1", port: int = 8050, open_browser: bool = False,
     InputError
         The port is out of range or in use, or the host is not an address of this machine.
     """
+    require("uvicorn", "limbsim gui (serving the app)")
+    require("plotly", "limbsim gui (the page's charts)")
     import uvicorn
 
     check_port(host, port)

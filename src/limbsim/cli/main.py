@@ -857,8 +857,9 @@ def build_parser() -> argparse.ArgumentParser:
     noise.add_argument("-q", "--quiet", action="store_true",
                        help="no notices on stderr (compiling, progress); errors still show")
     noise.add_argument("-v", "--verbose", action="store_true",
-                       help="also say what is read and loaded: the columns and units taken from "
-                            "a file, each model's kernel file and cache")
+                       help="also say what is read and run: the columns and units taken from a "
+                            "file, each run's model, step and kernel cache (before the command, "
+                            "like -q)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for cmd in COMMANDS:

@@ -27,9 +27,11 @@ Files
   (the joint angles a Vicon Plug-in Gait model writes are points too: ``RKneeAngles_x`` is the
   right knee's flexion), after a ``time_s`` column from the first frame and the rate; analog
   channels are columns too when sampled at the point rate (others are listed in the error of
-  a missing column). The angles' unit is the ``POINT:ANGLE_UNITS`` parameter (degrees when
-  absent, as the C3D standard has it). A gap (a missing marker: NaN) is an error where that
-  column is read, never filled.
+  a missing column). An angle is read from the points that ``POINT:ANGLES`` lists, in the unit
+  of ``POINT:ANGLE_UNITS`` (degrees when absent, as the C3D standard has it); another point
+  (a marker's position) is read as an angle only with the unit given. A gap (a missing marker:
+  NaN) is an error where that column is read, never filled, naming the frame as C3D numbers
+  them (from the file's first frame).
 
 Columns
 -------
@@ -385,9 +387,11 @@ def read_angles(path: str | os.PathLike[str], joints: Sequence[str],
             name = found[0]
         if name == time_name:
             raise InputError(table.where(name), name, "an angle column other than the time column")
-        joint_unit, _ = _angle_unit(table, name, unit)
+        joint_unit, unit_from = _angle_unit(table, name, unit)
         values = table.values(name)
         angles[:, j] = values if joint_unit == "deg" else values * (180.0 / math.pi)
+        _log.debug("read %s: the %s from %r in %s (from the %s)", table.path, joint, name,
+                   joint_unit, unit_from)
     return time_s, angles
 
 
@@ -397,6 +401,13 @@ def _angle_unit(table: Table, name: str, unit: str | None) -> tuple[str, str]:
     ``inDegrees`` whose column name has no unit is refused)."""
     if unit is not None:
         return unit, "unit"
+    if "c3d_angle_unit" in table.metadata:  # a C3D file: the angle points' unit
+        if name in table.metadata["c3d_angles"].split("\t"):
+            return table.metadata["c3d_angle_unit"], "POINT:ANGLE_UNITS"
+        raise InputError(table.where(name), name, "a column of a point in POINT:ANGLES ("
+                         + (table.metadata["c3d_angles"].replace("\t", ", ") or "none") + "), or "
+                         "the unit given (--unit deg|rad)", "the other points are positions, not "
+                         "angles")
     if table.in_degrees is not None:
         return ("deg" if table.in_degrees else "rad"), "inDegrees"
     if (named := table.unit(name)) is not None:
@@ -463,11 +474,14 @@ def _c3d_table(p: Path, field: str) -> Table:
     points = np.asarray(c3d["data"]["points"], dtype=np.float64)
     n = points.shape[2]
     t = (int(header["first_frame"]) + np.arange(n)) / rate
-    names, columns = ["time_s"], [t]
+    names, columns, angles = ["time_s"], [t], []
+    angle_points = {a.strip() for a in value("POINT", "ANGLES")}
     for k, label in enumerate(value("POINT", "LABELS")[:points.shape[1]]):
         for axis, row in zip("xyz", points[:3, k], strict=True):
             names.append(f"{label.strip()}_{axis}")
             columns.append(row)
+            if label.strip() in angle_points:
+                angles.append(names[-1])
     analogs = np.asarray(c3d["data"]["analogs"], dtype=np.float64)
     analog_rate = float(c3d["header"]["analogs"]["frame_rate"] or 0.0)
     others = []
@@ -477,13 +491,18 @@ def _c3d_table(p: Path, field: str) -> Table:
             columns.append(analogs[0, k])
         else:
             others.append(label.strip())
-    units = [u.strip().lower() for u in value("POINT", "ANGLE_UNITS")]
-    metadata = {"inDegrees": "no" if units[:1] in (["rad"], ["radian"], ["radians"]) else "yes"}
+    units = [u.strip().lower() for u in value("POINT", "ANGLE_UNITS")] or ["deg"]
+    unit = {"deg": "deg", "degree": "deg", "degrees": "deg", "rad": "rad", "radian": "rad",
+            "radians": "rad"}.get(units[0])
+    if unit is None:
+        raise InputError(f"{where}:POINT:ANGLE_UNITS", units[0], "deg or rad")
+    metadata = {"c3d_angle_unit": unit, "c3d_angles": "\t".join(angles)}
     if others:
         metadata["analog_not_read"] = (f"analog channels at {analog_rate:g} Hz (points at "
                                        f"{rate:g} Hz): " + ", ".join(others))
     rows = [[repr(float(v)) for v in row] for row in np.column_stack(columns)]
-    return Table(p, _names(names), rows, list(range(1, n + 1)), "", True, False, metadata)
+    frames = [int(header["first_frame"]) + k + 1 for k in range(n)]  # as C3D numbers them, from 1
+    return Table(p, _names(names), rows, frames, "", True, False, metadata)
 
 
 def _text_lines(p: Path, field: str) -> list[str]:

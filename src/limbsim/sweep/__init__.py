@@ -125,16 +125,16 @@ Modules, in the order the data flows: :mod:`~limbsim.sweep.spec` (the TOML spec,
 with :mod:`~limbsim.sweep.distributions` (the random draws), :mod:`~limbsim.sweep.compute` (one
 chunk: :mod:`~limbsim.sweep.trajectories` then :mod:`~limbsim.sweep.metrics`),
 :mod:`~limbsim.sweep.storage` (the manifest and the Parquet part files), :mod:`~limbsim.sweep.run`
-(resuming, progress with :mod:`~limbsim.sweep.progress`, the command) and
+(resuming, progress with :mod:`~limbsim.progress`, the command) and
 :mod:`~limbsim.sweep.cluster` (dask.distributed).
 """
 
 from limbsim.analysis.pendulum_batch import PENDULUM_COLUMNS, pendulum_metrics_batch
+from limbsim.progress import Progress
 from limbsim.sweep.compute import compute_chunk
 from limbsim.sweep.distributions import Distribution
 from limbsim.sweep.metrics import METRICS, settle_times
 from limbsim.sweep.plan import SweepPlan
-from limbsim.sweep.progress import Progress
 from limbsim.sweep.run import SweepReport, run_sweep
 from limbsim.sweep.spec import load_spec
 from limbsim.sweep.storage import part_path, read_sweep

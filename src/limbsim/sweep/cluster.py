@@ -8,9 +8,9 @@ from typing import Any
 
 from limbsim._extras import require
 from limbsim.errors import InputError, LimbsimError
+from limbsim.progress import Progress
 from limbsim.sweep.compute import compute_chunk
 from limbsim.sweep.plan import SweepPlan
-from limbsim.sweep.progress import Progress
 
 
 def _run_dask(plan: SweepPlan, pending: list[int], scheduler: str | None, client: Any,

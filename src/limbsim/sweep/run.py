@@ -14,10 +14,10 @@ from typing import Any
 
 from limbsim._extras import require
 from limbsim.errors import InputError
+from limbsim.progress import Progress
 from limbsim.sweep.cluster import _run_dask
 from limbsim.sweep.compute import compute_chunk
 from limbsim.sweep.plan import SweepPlan
-from limbsim.sweep.progress import Progress
 from limbsim.sweep.spec import load_spec
 from limbsim.sweep.storage import _prepare, _write_atomic, part_path
 

@@ -40,7 +40,7 @@ from limbsim.errors import InputError, LimbsimError
 from limbsim.model.anthropometry import FOOT_ANKLE_FROM_HEEL, FOOT_ANKLE_HEIGHT
 from limbsim.model.chain import STANDARD_GRAVITY, Chain, SphericalKnee, build_chain, build_spherical_knee
 from limbsim.model.subject import MeasuredSegment, Subject
-from limbsim.sweep.progress import Progress
+from limbsim.progress import Progress
 
 #: Thigh length as a fraction of body height when the table has no leg (Drillis & Contini via
 #: Winter Fig. 4.1: hip 0.530 H - knee 0.285 H).
@@ -283,7 +283,7 @@ def animate(columns: Mapping[str, np.ndarray], model_info: Mapping[str, Any],
     angles = {j: np.asarray(columns[f"{j}_deg"], dtype=float) for j in chain.joints}
 
     writer = _writer(fmt, fps)
-    with writer.saving(fig, str(path), dpi):
+    with writer.saving(fig, str(path), dpi), bar:
         for t, pts in zip(times, frames, strict=True):
             limb = pts["limb"]
             for i, line in enumerate(segs):
@@ -297,7 +297,6 @@ def animate(columns: Mapping[str, np.ndarray], model_info: Mapping[str, Any],
             label.set_text(f"t = {t:6.3f} s\n{state} deg")
             writer.grab_frame()
             bar.update(1)
-    bar.close()
     return path
 
 
@@ -336,7 +335,7 @@ def _animate_spherical(columns: Mapping[str, np.ndarray], model: SphericalKnee, 
     theta = np.asarray(columns["theta_deg"], dtype=float)
     phi = np.asarray(columns["phi_deg"], dtype=float)
     writer = _writer(fmt, fps)
-    with writer.saving(fig, str(path), dpi):
+    with writer.saving(fig, str(path), dpi), bar:
         for i, (t, pts) in enumerate(zip(times, frames, strict=True)):
             for view, (trail, shank, dots) in views.items():
                 path_pts = np.array([f[view][2] for f in frames[max(0, i - 3 * fps):i + 1]])
@@ -347,7 +346,6 @@ def _animate_spherical(columns: Mapping[str, np.ndarray], model: SphericalKnee, 
                            f"phi {np.interp(t, time_s, phi):7.1f} deg")
             writer.grab_frame()
             bar.update(1)
-    bar.close()
 
 
 def _writer(fmt: str, fps: int) -> Any:

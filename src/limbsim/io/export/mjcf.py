@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from limbsim._extras import require
 from limbsim.errors import InputError
 from limbsim.io.export.ball import ball_of
 from limbsim.model.chain import Chain
@@ -405,7 +406,7 @@ def installed_passive_callback(callback: Callable[[Any, Any], None] | None
     The previous callback is restored on exit, also after an exception. MuJoCo's callbacks are
     process-global: every model stepped inside the block gets the callback.
     """
-    import mujoco
+    mujoco = require("mujoco", "installed_passive_callback (MuJoCo)")
 
     previous = mujoco.get_mjcb_passive()
     mujoco.set_mjcb_passive(callback)

@@ -1,5 +1,5 @@
-"""The sweep's text progress bar (stderr, rate and ETA, no dependency); also used by
-:func:`limbsim.analysis.fit.fit_pendulum`."""
+"""A text progress bar on stderr (rate and ETA, no dependency): of a sweep, a pendulum fit's
+starts and an animation's frames."""
 
 from __future__ import annotations
 
@@ -65,6 +65,12 @@ class Progress:
         else:
             self.stream.write(self.line(now) + "\n")
         self.stream.flush()
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     def close(self) -> None:
         """Draw the final state and end the line."""
