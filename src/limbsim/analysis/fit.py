@@ -508,7 +508,7 @@ def fit_pendulum(time_s: Sequence[float] | np.ndarray, knee_deg: Sequence[float]
                  bounds: Mapping[str, tuple[float, float]] | None = None,
                  starts: int = DEFAULT_STARTS, refine: int = DEFAULT_REFINE, dt: float = 1e-3,
                  seed: int = 0, release: str | float = "auto", offset: bool = False,
-                 progress: bool = False) -> PendulumFit:
+                 thigh_deg: float | None = None, progress: bool = False) -> PendulumFit:
     """Fit a model of the pendulum test to a trace (see the module docstring).
 
     Parameters
@@ -542,8 +542,12 @@ def fit_pendulum(time_s: Sequence[float] | np.ndarray, knee_deg: Sequence[float]
         Seed of the Latin-hypercube starts.
     offset
         Fit an angle offset of the data too (``offset_deg``: data = model + offset): for a
-        subject whose thigh was not horizontal (reclined, or on a tilted seat), which shifts the
-        hanging position, or a goniometer whose zero is off. The release angle is the model's.
+        goniometer whose zero is off. The release angle is the model's.
+    thigh_deg
+        The thigh's angle above the horizontal during the test (a tilted seat; default: the
+        base scenario's, 0 for ``knee-pendulum``): it moves the shank's hanging position to 90 +
+        thigh_deg of flexion and the passive moments' operating range with it, which an offset
+        of the data does not.
     release
         Where the swing starts: ``"auto"`` (default) detects it in a trace that begins while the
         leg is held (:func:`limbsim.analysis.pendulum.find_release`) and fits from there;
@@ -589,6 +593,8 @@ def fit_pendulum(time_s: Sequence[float] | np.ndarray, knee_deg: Sequence[float]
         raise InputError("--base", getattr(base, "model", base), "a knee-model scenario without a "
                          "muscle (the pendulum test), e.g. knee-pendulum")
     subject = {"mass_kg": float(mass_kg), "height_m": float(height_m), "segments": segments}
+    if thigh_deg is not None:
+        subject["thigh_deg"] = float(thigh_deg)
     if fit is not None:
         if model not in (None, "custom"):
             raise InputError("--model", model, "no model with --fit (the list is fitted on the "
@@ -641,11 +647,15 @@ def fit_pendulum(time_s: Sequence[float] | np.ndarray, knee_deg: Sequence[float]
 
 def _with_subject(sc0: Any, subject: Mapping[str, Any], t: np.ndarray, dt: float,
                   knee: Mapping[str, Any] | None = None) -> Any:
-    """The base scenario with the subject, a run as long as the trace, and (if given) the knee's
-    joint tables replaced."""
+    """The base scenario with the subject (and its ``thigh_deg``), a run as long as the trace,
+    and (if given) the knee's joint tables replaced."""
     from limbsim.model.scenario import scenario_from_dict, scenario_to_dict
 
     d = scenario_to_dict(sc0)
+    subject = dict(subject)
+    thigh = subject.pop("thigh_deg", None)
+    if thigh is not None:
+        d["environment"] = {**d.get("environment", {}), "thigh_deg": float(thigh)}
     d["subject"] = {**d["subject"], **subject}
     if knee is not None:
         d["joints"]["knee"] = dict(knee)
@@ -890,6 +900,7 @@ def cli_run(args: Any, t: np.ndarray, angle: np.ndarray) -> int:
                           segments=args.segments, model=args.model, fit=args.fit,
                           base=args.base, initial_deg=args.initial_deg, starts=args.starts,
                           release=_release_argument(args.release), offset=args.offset,
+                          thigh_deg=args.thigh_deg,
                           progress=progress)
     files = result.write(args.out) if args.out else []
     if args.json:

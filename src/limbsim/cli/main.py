@@ -440,8 +440,10 @@ def _add_fit_arguments(p: argparse.ArgumentParser) -> None:
                    help="where the swing starts: auto (default: detected where the trace leaves "
                         "the held angle), first (the first sample), or a time in s")
     p.add_argument("--offset", action="store_true",
-                   help="fit an angle offset of the data too: a reclined subject (the thigh not "
-                        "horizontal shifts the hanging position) or a goniometer's zero")
+                   help="fit an angle offset of the data too: a goniometer's zero")
+    p.add_argument("--thigh-deg", type=float, default=None, metavar="DEG",
+                   help="the thigh's angle above the horizontal during the test (a tilted seat; "
+                        "default: the base scenario's, 0): the shank hangs at 90 + DEG")
     p.add_argument("--starts", type=int, default=16, metavar="N",
                    help="starting points simulated before refining the best (default 16)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")

@@ -81,6 +81,8 @@ class Chain:
         Gravitational acceleration.
     sigma, base_rad
         Joint-angle mapping q_i = sigma_i (theta_i - theta_{i-1}), theta_0 = base_rad.
+    thigh_deg
+        The seated knee's thigh angle above the horizontal (base_rad = pi/2 + thigh).
     A, B, Gs, Gk
         Dynamic constants (see :mod:`limbsim.physics.dynamics`); A is the course's K matrix and Gs its G
         vector. Derived from the segments in :func:`chain_constants`.
@@ -98,6 +100,7 @@ class Chain:
     B: Array = field(repr=False)
     Gs: Array = field(repr=False)
     Gk: Array = field(repr=False)
+    thigh_deg: float = 0.0
 
     @property
     def n(self) -> int:
@@ -228,18 +231,27 @@ def check_gravity(g: float) -> float:
 
 
 def build_chain(kind: str, subject: Subject, table: str = "winter",
-                gravity_m_s2: float = STANDARD_GRAVITY) -> Chain:
-    """The ``arm``, ``leg`` or seated ``knee`` chain of ``subject`` from ``table``."""
+                gravity_m_s2: float = STANDARD_GRAVITY, thigh_deg: float = 0.0) -> Chain:
+    """The ``arm``, ``leg`` or seated ``knee`` chain of ``subject`` from ``table``.
+
+    ``thigh_deg`` tilts the seated knee's thigh above the horizontal (knee higher than hip
+    positive): its base angle is then pi/2 + thigh, and the shank hangs at 90 + thigh_deg of
+    flexion. The arm and leg hang from a vertical trunk (thigh_deg 0)."""
     if kind not in MODEL_JOINTS or kind == "knee-spherical":
         raise InputError("model", kind, "arm, leg, knee (knee-spherical: build_spherical_knee)")
+    if not (math.isfinite(thigh_deg) and -60.0 <= thigh_deg <= 60.0) or (
+            kind != "knee" and thigh_deg != 0.0):
+        raise InputError("environment.thigh_deg", thigh_deg,
+                         "-60 to 60 deg for the seated knee, 0 for the arm and leg")
     g = check_gravity(gravity_m_s2)
     check_measured(kind, subject)
     segs = segments(table, kind, subject)
     A, B, Gs, Gk = chain_constants(segs, g)
     return Chain(kind=kind, table=table, subject=subject, segments=segs, joints=MODEL_JOINTS[kind],
                  gravity_m_s2=g, sigma=_frozen(np.array(JOINT_SIGNS[kind])),
-                 base_rad=BASE_RAD[kind],
-                 A=_frozen(A), B=_frozen(B), Gs=_frozen(Gs), Gk=_frozen(Gk))
+                 base_rad=BASE_RAD[kind] + math.radians(thigh_deg),
+                 A=_frozen(A), B=_frozen(B), Gs=_frozen(Gs), Gk=_frozen(Gk),
+                 thigh_deg=float(thigh_deg))
 
 
 @dataclass(frozen=True)

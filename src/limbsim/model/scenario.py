@@ -28,6 +28,9 @@ Layout, with defaults (angles in degrees at the edges, SI inside the simulator):
 
     [environment]
     gravity_m_s2 = 9.81             # 0 to 30 m/s^2
+    thigh_deg = 0.0                 # seated knee: the thigh's angle above the horizontal (knee
+                                    # higher than hip positive), -60 to 60; the shank then
+                                    # hangs at 90 + thigh_deg of flexion
 
     [initial]                       # <joint>_deg, <joint>_vel_deg_s for the model's joints
     knee_deg = 0.0                  # -180 to 180 deg (seated knee model: -30 to 180 deg)
@@ -292,6 +295,10 @@ class Scenario(_Table):
                     raise _Invalid(f"initial.{key}", value, allowed + " (a finite number)")
                 if not ok(value):
                     raise _Invalid(f"initial.{key}", value, allowed)
+        if self.environment.thigh_deg != 0.0 and self.model != "knee":
+            raise _Invalid("environment.thigh_deg", self.environment.thigh_deg,
+                           "0 for this model (the seated knee's thigh only)",
+                           f"the {self.model} model has no thigh to tilt")
         subject = self.to_subject()  # each measured segment once
         anthropometry.check_measured(self.model, subject)
         if subject.measured:  # a measured COM beyond its segment's length is named here
@@ -371,6 +378,14 @@ class Scenario(_Table):
         return Subject(mass_kg=self.subject.mass_kg, height_m=self.subject.height_m,
                        sex=self.subject.sex,
                        measured=tuple(seg.build(i) for i, seg in enumerate(self.subject.segment or ())))
+
+    def to_chain(self) -> Any:
+        """The :class:`~limbsim.model.chain.Chain` of an arm, leg or knee scenario: its subject
+        (measured segments included), table, gravity and thigh angle."""
+        from limbsim.model.chain import build_chain
+
+        return build_chain(self.model, self.to_subject(), self.subject.segments,
+                           self.environment.gravity_m_s2, self.environment.thigh_deg)
 
     def muscle_tables(self) -> list[Any]:
         """The muscle tables, ``[muscle]`` or each of ``[[muscles]]`` (their ``build()`` is the

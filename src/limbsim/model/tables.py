@@ -134,6 +134,11 @@ class EnvironmentConfig(_Table):
 
     gravity_m_s2: float = _finite(9.81, ge=0.0, le=30.0, allowed="0 to 30 m/s^2",
                                   description="Gravitational acceleration, m/s^2.")
+    thigh_deg: float = _finite(0.0, ge=-60.0, le=60.0, allowed="-60 to 60 deg (seated knee only)",
+                               description="The seated knee's thigh angle above the horizontal "
+                                           "(knee higher than hip positive): a tilted seat or a "
+                                           "supported thigh; the shank then hangs at 90 + "
+                                           "thigh_deg of flexion.")
 
 
 class PassiveConfig(_Table):

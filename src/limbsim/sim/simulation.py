@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from limbsim.errors import InputError, SimulationError
-from limbsim.model.chain import Chain, SphericalKnee, build_chain, spherical_passive_problem
+from limbsim.model.chain import Chain, SphericalKnee, spherical_passive_problem
 from limbsim.model.muscles import Muscle, Stimulation
 from limbsim.physics import codegen
 from limbsim.physics import model as physics_model
@@ -180,6 +180,7 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
     result.extra["model"] = {"kind": chain.kind, "table": chain.table,
                              "mass_kg": chain.subject.mass_kg, "height_m": chain.subject.height_m,
                              "sex": chain.subject.sex, "gravity_m_s2": chain.gravity_m_s2,
+                             "thigh_deg": chain.thigh_deg,
                              "measured": [{"name": m.name, **m.given()}
                                           for m in chain.subject.measured]}
     # every integrated state at the last saved sample, by its spoken name (StateLayout)
@@ -231,8 +232,7 @@ def scenario_model(sc: Any) -> tuple[Chain, dict[str, Any]]:
     """The chain of a (chain-model) scenario and its force keywords for :func:`simulate` and
     :class:`limbsim.sim.batch.Batch`: passive, active, the other joint terms' tables
     (``joint_terms``, by the registry), coupled, coupled_fixed_deg and the muscle channels."""
-    chain = build_chain(sc.model, sc.to_subject(), sc.subject.segments,
-                        sc.environment.gravity_m_s2)
+    chain = sc.to_chain()
     coupled = sc.coupled_passive
     forces = {
         "passive": sc.resolved_passive(),

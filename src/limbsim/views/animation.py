@@ -117,7 +117,7 @@ def model_from_info(model_info: Mapping[str, Any]) -> Chain | SphericalKnee:
     gravity = float(model_info.get("gravity_m_s2", STANDARD_GRAVITY))
     if kind == "knee-spherical":
         return build_spherical_knee(subject, table, gravity)
-    return build_chain(kind, subject, table, gravity)
+    return build_chain(kind, subject, table, gravity, float(model_info.get("thigh_deg", 0.0)))
 
 
 def chain_from_model(model_info: Mapping[str, Any]) -> Chain:
@@ -164,7 +164,8 @@ def frame_points(columns: Mapping[str, np.ndarray], chain: Chain, t: float
         ankle, foot_theta = pts[2], theta[2]
     else:
         out["limb"] = pts.copy()
-        out["thigh"] = np.array([[-geo.thigh_m, 0.0], [0.0, 0.0]])
+        along = np.array([math.sin(chain.base_rad), -math.cos(chain.base_rad)])  # hip to knee
+        out["thigh"] = np.array([-geo.thigh_m * along, [0.0, 0.0]])
         ankle, foot_theta = pts[1], theta[0]
     axis = np.array([math.sin(foot_theta), -math.cos(foot_theta)])
     anterior = np.array([math.cos(foot_theta), math.sin(foot_theta)])

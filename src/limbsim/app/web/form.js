@@ -195,6 +195,8 @@ export function buildForm(form, model, joints, choices) {
     selectField("subject.segments", "Table", choices.segment_tables, "anthropometric table"),
     selectField("subject.sex", "Sex", ["unspecified", "male", "female"], "de Leva tables only"),
     numberField("environment.gravity_m_s2", "g (m/s²)", "gravitational acceleration, 0 to 30"),
+    ...(model === "knee" ? [numberField("environment.thigh_deg", "thigh (deg)",
+      "the thigh's angle above the horizontal, -60 to 60 (the shank hangs at 90 + it)")] : []),
   ]));
   if (model === "knee-spherical") {
     buildSphericalForm(form, joints);

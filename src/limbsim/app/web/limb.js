@@ -265,8 +265,12 @@ export function fitCanvas(canvas) {
 function context(prep) {
   const trunk = TRUNK_FRACTION * prep.height;
   if (prep.model === "knee" || prep.model === "knee-spherical") {
-    return { lines: [[[-prep.thigh, 0], [0, 0]], [[-prep.thigh, 0], [-prep.thigh, trunk]]],
-      head: null, seat: true };
+    // the thigh from the hip to the knee at the base angle (pi/2: horizontal; environment.thigh_deg tilts it)
+    const b = prep.model === "knee" && Number.isFinite(prep.base) ? prep.base : Math.PI / 2;
+    const along = [Math.sin(b), -Math.cos(b)];
+    const hip = [-prep.thigh * along[0], -prep.thigh * along[1]];
+    return { lines: [[hip, [0, 0]], [hip, [hip[0], hip[1] + trunk]]], head: null,
+      seat: { hip, along } };
   }
   if (prep.model === "arm") {
     // head centre 0.117 BH above the shoulder, radius 0.065 BH (Drillis & Contini proportions)
@@ -340,9 +344,14 @@ export function drawLimb2D(canvas, prep, pose) {
 
   const body = context(prep);
   if (body.seat) {
-    const [sx, sy] = toScreen([-prep.thigh - 0.04, -0.035]);
+    // the seat under the thigh (along it, 6 cm below its axis) and the chair's leg at the hip
+    const { hip, along } = body.seat;
+    const below = [along[1], -along[0]];
+    const at = (s, d) => [hip[0] + s * along[0] + d * below[0], hip[1] + s * along[1] + d * below[1]];
+    strokeSegment(ctx, toScreen(at(-0.04, 0.06)), toScreen(at(prep.thigh - 0.06, 0.06)), "#d9dde3",
+      0.05 * scale);
+    const [sx, sy] = toScreen([hip[0] - 0.04, hip[1] - 0.035]);
     ctx.fillStyle = "#d9dde3";
-    ctx.fillRect(sx, sy, scale * (prep.thigh - 0.02), scale * 0.05);
     ctx.fillRect(sx, sy, scale * 0.04, scale * prep.reach * 0.95);
   }
   for (const [a, b] of body.lines) strokeSegment(ctx, toScreen(a), toScreen(b), "#c3c8d0", 0.06 * scale);

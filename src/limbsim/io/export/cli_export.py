@@ -283,10 +283,7 @@ def _from_scenario(target: str, overrides: Sequence[str]) -> _Source:
                          exc.hint) from None
     if sc.model == "knee-spherical":
         return _spherical_scenario(sc)
-    from limbsim.model.chain import build_chain
-
-    chain = build_chain(sc.model, sc.to_subject(), sc.subject.segments,
-                        sc.environment.gravity_m_s2)
+    chain = sc.to_chain()
     from limbsim.physics.terms import JOINT_TERMS
 
     notes = []  # every term of the scenario the exported model does not carry
