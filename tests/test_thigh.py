@@ -75,3 +75,17 @@ def test_the_fit_takes_the_thigh_angle(tmp_path: Any) -> None:
     assert fit.values["tone_n_m"] == pytest.approx(-1.5, abs=0.05)
     assert fit.scenario.environment.thigh_deg == 20.0
     assert fit.rms_residual_deg < 0.05
+
+
+def test_the_drawn_thigh_is_tilted() -> None:
+    """The stick figure's thigh rises at thigh_deg from the hip to the knee, and the shank hangs
+    straight down at rest (90 + thigh_deg of flexion)."""
+    from limbsim.views.animation import frame_points
+
+    res = run(knee(30.0, 120.0, 0.0, 0.01))
+    chain = build_chain("knee", Subject(70.0, 1.72), thigh_deg=30.0)
+    pts = frame_points(res.columns, chain, 0.0)
+    hip, knee_pt = pts["thigh"]
+    assert math.degrees(math.atan2(knee_pt[1] - hip[1], knee_pt[0] - hip[0])) == pytest.approx(30.0)
+    ankle = pts["chain"][1]
+    assert ankle[0] == pytest.approx(0.0, abs=1e-12) and ankle[1] < 0.0

@@ -164,7 +164,8 @@ def frame_points(columns: Mapping[str, np.ndarray], chain: Chain, t: float
         ankle, foot_theta = pts[2], theta[2]
     else:
         out["limb"] = pts.copy()
-        along = np.array([math.sin(chain.base_rad), -math.cos(chain.base_rad)])  # hip to knee
+        tilt = math.radians(chain.thigh_deg)  # hip to knee, exactly horizontal at 0
+        along = np.array([math.cos(tilt), math.sin(tilt)])
         out["thigh"] = np.array([-geo.thigh_m * along, [0.0, 0.0]])
         ankle, foot_theta = pts[1], theta[0]
     axis = np.array([math.sin(foot_theta), -math.cos(foot_theta)])
