@@ -123,16 +123,20 @@ class Table:
         Whether it is an OpenSim motion or storage file.
     metadata
         The ``key=value`` header of an OpenSim file (empty for a delimited file).
+    numbers
+        For a binary file (C3D), its cells as numbers (rows x columns); ``rows`` then shows
+        them as text only where a message quotes a cell.
     """
 
     path: Path
     names: tuple[str, ...]
-    rows: list[list[str]]
+    rows: Sequence[list[str]]
     lines: list[int]
     delimiter: str
     has_header: bool
     storage: bool
     metadata: dict[str, str]
+    numbers: Array | None = None
 
     @property
     def in_degrees(self) -> bool | None:
@@ -176,13 +180,17 @@ class Table:
         """The column ``name`` as numbers, every cell a finite number (else an InputError
         naming the line and the column)."""
         j = self.names.index(name)
-        cells = [row[j].strip() for row in self.rows]
-        if _decimal_comma(self.delimiter):
-            cells = [c.replace(",", ".") for c in cells]
-        try:
-            out = np.array(cells, dtype=np.float64)
-        except ValueError:
-            out = None
+        out: Array | None
+        if self.numbers is not None:
+            out, cells = self.numbers[:, j].copy(), []
+        else:
+            cells = [row[j].strip() for row in self.rows]
+            if _decimal_comma(self.delimiter):
+                cells = [c.replace(",", ".") for c in cells]
+            try:
+                out = np.array(cells, dtype=np.float64)
+            except ValueError:
+                out = None
         if out is not None:
             bad = np.flatnonzero(~np.isfinite(out))
             if not bad.size:
@@ -500,9 +508,24 @@ def _c3d_table(p: Path, field: str) -> Table:
     if others:
         metadata["analog_not_read"] = (f"analog channels at {analog_rate:g} Hz (points at "
                                        f"{rate:g} Hz): " + ", ".join(others))
-    rows = [[repr(float(v)) for v in row] for row in np.column_stack(columns)]
+    data = np.column_stack(columns)
     frames = [int(header["first_frame"]) + k + 1 for k in range(n)]  # as C3D numbers them, from 1
-    return Table(p, _names(names), rows, frames, "", True, False, metadata)
+    return Table(p, _names(names), _TextRows(data), frames, "", True, False, metadata, data)
+
+
+class _TextRows(Sequence[list[str]]):
+    """The rows of a numeric table as text, made when a message quotes one."""
+
+    def __init__(self, data: Array) -> None:
+        self.data = data
+
+    def __len__(self) -> int:
+        return int(self.data.shape[0])
+
+    def __getitem__(self, k: Any) -> Any:
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        return [repr(float(v)) for v in self.data[k]]
 
 
 def _text_lines(p: Path, field: str) -> list[str]:
