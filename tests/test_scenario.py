@@ -499,3 +499,21 @@ def test_a_relative_csv_path_is_read_beside_the_scenario_file(tmp_path, monkeypa
     (elsewhere / "own.csv").write_text("time_s,stimulus\n0.0,0.1\n1.0,0.2\n")
     (folder / "cwd.toml").write_text(text.replace('"stim.csv"', '"own.csv"'))
     assert load_scenario(folder / "cwd.toml").stimulation.csv_path == "own.csv"
+
+
+def test_keyword_and_dict_overrides_are_the_set_strings() -> None:
+    """run(name, a__b=v) and run(name, {"a.b": v}) run the scenario that --set a.b=v loads; a
+    key that is not in the schema is named as the dotted key."""
+    from limbsim.sim.simulation import run
+
+    by_set = load_scenario("knee-pendulum", ["joints.knee.passive.c=2.5", "simulation.duration_s=0.5"])
+    by_keyword = run("knee-pendulum", joints__knee__passive__c=2.5, simulation__duration_s=0.5)
+    by_dict = run("knee-pendulum", {"joints.knee.passive.c": 2.5, "simulation.duration_s": 0.5})
+    assert by_keyword.scenario == by_set == by_dict.scenario
+    np.testing.assert_array_equal(by_keyword["knee_deg"], by_dict["knee_deg"])
+    with pytest.raises(InputError) as info:
+        run("knee-pendulum", joints__knee__passive__cc=2.5)
+    assert info.value.field == "joints.knee.passive.cc"
+    with pytest.raises(InputError) as info:
+        run("knee-pendulum", joints__knee__passive__c__x=2.5)
+    assert info.value.field == "override joints.knee.passive.c.x" and info.value.value == 2.5

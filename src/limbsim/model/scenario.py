@@ -510,6 +510,14 @@ def _parse_override(item: str | tuple[str, Any]) -> dict[str, Any]:
         return tomllib.loads(f"{key} = {tomli_w.dumps({'v': raw})[4:]}")
 
 
+def _override(item: str | tuple[str, Any]) -> tuple[str, Any]:
+    """The field and value an override's error names: ``--set`` and its text, or for a
+    ``(key, value)`` pair the key (``limbsim.run``'s keyword, dots for ``__``) and the value."""
+    if isinstance(item, tuple):
+        return f"override {item[0]}", item[1]
+    return "--set", item
+
+
 def _merge(base: dict[str, Any], extra: Mapping[str, Any], path: str, item: Any) -> None:
     for k, v in extra.items():
         here = f"{path}.{k}" if path else k
@@ -520,7 +528,7 @@ def _merge(base: dict[str, Any], extra: Mapping[str, Any], path: str, item: Any)
                     if not (index.isdigit() and int(index) < len(current)
                             and isinstance(entry, Mapping)
                             and isinstance(current[int(index)], dict)):
-                        raise InputError("--set", item, f"{here}.<index>.<key> with an index of "
+                        raise InputError(*_override(item), f"{here}.<index>.<key> with an index of "
                                          f"the {len(current)} [[{here}]] tables, 0 to "
                                          f"{len(current) - 1}")
                     _merge(current[int(index)], entry, f"{here}.{index}", item)
@@ -528,11 +536,11 @@ def _merge(base: dict[str, Any], extra: Mapping[str, Any], path: str, item: Any)
             if current is None:
                 current = base[k] = {}
             elif not isinstance(current, dict):
-                raise InputError("--set", item, f"a key inside a table; {here} is a value, not a table")
+                raise InputError(*_override(item), f"a key inside a table; {here} is a value, not a table")
             _merge(current, v, here, item)
         else:
             if isinstance(base.get(k), dict):
-                raise InputError("--set", item, f"a value for a key; {here} is a table")
+                raise InputError(*_override(item), f"a value for a key; {here} is a table")
             base[k] = v
 
 
