@@ -396,3 +396,19 @@ def test_a_c3d_gap_or_missing_channel_is_named(tmp_path):
     with pytest.raises(InputError) as info:
         read_angle(write_c3d(tmp_path / "u.c3d", t, y, angle_units="grad"), "RKneeAngles_x")
     assert info.value.field.endswith("u.c3d:POINT:ANGLE_UNITS") and info.value.value == "grad"
+
+
+def test_a_c3d_with_more_than_255_points_reads_them_all(tmp_path):
+    """Labels past the 255th are in POINT:LABELS2 (ezc3d writes them so): every point is a
+    column, none dropped."""
+    ezc3d = pytest.importorskip("ezc3d")
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [RATE_HZ]
+    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(f"M{i}" for i in range(300))
+    points = np.zeros((4, 300, 20))
+    points[0] = np.arange(300.0)[:, None]
+    c["data"]["points"] = points
+    c.write(str(tmp_path / "many.c3d"))
+    trajectory = read_trajectory(tmp_path / "many.c3d")
+    assert len(trajectory.columns) == 3 * 300
+    np.testing.assert_array_equal(trajectory.columns["M299_x"], 299.0)

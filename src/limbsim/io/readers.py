@@ -484,7 +484,14 @@ def _c3d_table(p: Path, field: str) -> Table:
     t = (int(header["first_frame"]) + np.arange(n)) / rate
     names, columns, angles = ["time_s"], [t], []
     angle_points = {a.strip() for a in value("POINT", "ANGLES")}
-    for k, label in enumerate(value("POINT", "LABELS")[:points.shape[1]]):
+    # more than 255 labels continue in LABELS2, LABELS3, ... (the C3D standard's parameter limit)
+    labels = value("POINT", "LABELS")
+    for k in range(2, 100):
+        more = value("POINT", f"LABELS{k}")
+        if not more:
+            break
+        labels += more
+    for k, label in enumerate(labels[:points.shape[1]]):
         for axis, row in zip("xyz", points[:3, k], strict=True):
             names.append(f"{label.strip()}_{axis}")
             columns.append(row)
