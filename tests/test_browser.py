@@ -293,6 +293,20 @@ def rotate(p: np.ndarray, yaw: float, pitch: float, roll: float) -> tuple[float,
     return x1 * cr + z2 * sr, y2, -x1 * sr + z2 * cr
 
 
+def test_a_tilted_thigh_is_edited_run_and_drawn(browser: Any, base_url: str) -> None:
+    """The knee form's thigh angle goes into the run's scenario and geometry (base angle
+    pi/2 + thigh), and the page draws it (artifacts/gui/knee-thigh-25.png)."""
+    driver = browser
+    open_page(driver, base_url)
+    run_count_after(driver, lambda: driver.find_element(By.ID, "run-passive").click())
+    run_count_after(driver, lambda: set_field(driver, "environment.thigh_deg", "25"))
+    assert driver.execute_script(
+        "return window.limbsim.state.lastScenario.environment.thigh_deg;") == 25
+    assert state(driver, "run.geometry.base_rad") == pytest.approx(math.pi / 2 + math.radians(25))
+    assert console_errors(driver) == []
+    screenshot(driver, "knee-thigh-25.png")
+
+
 def pixel(driver: Any, canvas: str, xy: np.ndarray) -> np.ndarray:
     """The RGB of canvas ``canvas`` at CSS pixel ``xy``."""
     rgba = driver.execute_script(

@@ -31,9 +31,8 @@ KERNELS_READY = threading.Event()
 
 def build_model_of(sc: Scenario) -> Chain | SphericalKnee:
     """The model (chain or two-angle knee) that :func:`limbsim.sim.simulation.run` builds for ``sc``."""
-    from limbsim.model.chain import build_model
-
-    return build_model(sc.model, sc.to_subject(), sc.subject.segments, sc.environment.gravity_m_s2)
+    model: Chain | SphericalKnee = sc.to_model()
+    return model
 
 
 def geometry(sc: Scenario, result: Result, idx: np.ndarray, encoding: Encoding) -> dict[str, Any]:

@@ -379,13 +379,23 @@ class Scenario(_Table):
                        sex=self.subject.sex,
                        measured=tuple(seg.build(i) for i, seg in enumerate(self.subject.segment or ())))
 
-    def to_chain(self) -> Any:
-        """The :class:`~limbsim.model.chain.Chain` of an arm, leg or knee scenario: its subject
-        (measured segments included), table, gravity and thigh angle."""
-        from limbsim.model.chain import build_chain
+    def to_model(self) -> Any:
+        """The model of the scenario: the :class:`~limbsim.model.chain.Chain` of an arm, leg or
+        knee scenario (its subject with measured segments, table, gravity and thigh angle), or
+        the :class:`~limbsim.model.chain.SphericalKnee` of a knee-spherical one."""
+        from limbsim.model.chain import build_chain, build_spherical_knee
 
+        if self.model == "knee-spherical":
+            return build_spherical_knee(self.to_subject(), self.subject.segments,
+                                        self.environment.gravity_m_s2)
         return build_chain(self.model, self.to_subject(), self.subject.segments,
                            self.environment.gravity_m_s2, self.environment.thigh_deg)
+
+    def to_chain(self) -> Any:
+        """:meth:`to_model` of an arm, leg or knee scenario (an InputError for knee-spherical)."""
+        if self.model == "knee-spherical":
+            raise InputError("model", self.model, "arm, leg or knee (a planar chain)")
+        return self.to_model()
 
     def muscle_tables(self) -> list[Any]:
         """The muscle tables, ``[muscle]`` or each of ``[[muscles]]`` (their ``build()`` is the

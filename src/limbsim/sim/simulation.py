@@ -350,9 +350,7 @@ def simulate_spherical(model: SphericalKnee, *, theta_deg: float, phi_deg: float
 
 
 def _run_spherical(sc: Any, raise_on_divergence: bool) -> Result:
-    from limbsim.model.chain import build_spherical_knee
-
-    model = build_spherical_knee(sc.to_subject(), sc.subject.segments, sc.environment.gravity_m_s2)
+    model = sc.to_model()
     ini = sc.initial
     sim = sc.simulation
     if sim.integrator != "rk4":

@@ -304,11 +304,9 @@ def _spherical_scenario(sc: Any) -> _Source:
     ``[joints.theta.passive]`` and ``[joints.phi.passive]``, which must be equal (a ball joint's
     damping is isotropic); the cone limit on theta is noted, not exported."""
     from limbsim.io.export.ball import require_rigid
-    from limbsim.model.chain import build_spherical_knee
     from limbsim.model.scenario import resolved_passive
 
-    model = build_spherical_knee(sc.to_subject(), sc.subject.segments,
-                                 sc.environment.gravity_m_s2)
+    model = sc.to_model()
     require_rigid(model, "subject.segments")
     passive = resolved_passive(sc)
     c = {j: (p.c if p is not None else 0.0) for j, p in passive.items()}
