@@ -28,7 +28,7 @@ lint: $(STAMP)
 	$(BIN)/mypy
 
 test: lint
-	$(BIN)/python -m pytest -n 2 tests
+	$(BIN)/python -m pytest -n 2 --dist loadgroup tests
 
 # ISA=avx2 compiles for Haswell (AVX2) on any x86-64 machine, into a JIT cache of its own.
 BENCH_ENV := $(if $(filter avx2,$(ISA)),NUMBA_CPU_NAME=haswell NUMBA_CPU_FEATURES= NUMBA_CACHE_DIR=$(VENV)/numba-avx2,)

@@ -819,6 +819,9 @@ def test_a_chunked_body_over_the_size_limit_is_refused_too(client: TestClient) -
 SOAK_BUDGET_S = 2.0
 
 
+# not beside the browser tests (the same group runs on one worker, one after the other): with
+# chromium drawing on the other core, 14 of 110 runs once found no turn within the 2 s budget
+@pytest.mark.xdist_group("loaded-server")
 def test_soak_every_answer_within_its_budget_and_a_clean_first_ctrl_c() -> None:
     from limbsim.app.budget import MAX_BODY_BYTES
 

@@ -35,6 +35,9 @@ import pytest
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMEDRIVER = Path("/usr/bin/chromedriver")
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts" / "gui"
+#: With ``--dist loadgroup`` (make test) these run on one worker with the app's soak test, which
+#: times its answers (tests/test_app.py), so that chromium never draws beside it.
+pytestmark = pytest.mark.xdist_group("loaded-server")
 
 if not CHROMIUM.exists() or not CHROMEDRIVER.exists():
     pytest.skip(f"needs {CHROMIUM} and {CHROMEDRIVER} (apt-get install chromium chromium-driver)",
