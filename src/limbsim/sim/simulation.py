@@ -145,8 +145,9 @@ def simulate(chain: Chain, *, initial_deg: Mapping[str, float] | None = None,
     def columns_of(t: np.ndarray, x: np.ndarray) -> dict[str, np.ndarray]:
         return build_columns(km, chain.joints, names, t, x)
 
-    _log.debug("model %s, %s at dt %g s for %g s; kernels cached in %s", Structure.of(km).key(),
-               solver, dt, duration, codegen.cache_root())
+    if _log.isEnabledFor(logging.DEBUG):  # the structure key is built only for -v
+        _log.debug("model %s, %s at dt %g s for %g s; kernels cached in %s",
+                   Structure.of(km).key(), solver, dt, duration, codegen.cache_root())
     # a first run of this structure compiles the columns' kernels alongside the integrator
     with codegen.compiling_alongside(Structure.of(km), lambda: columns_of(np.zeros(1), x0[None])):
         out = solvers.integrate(km, x0, solver=solver, dt=dt, duration=duration,
